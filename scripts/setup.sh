@@ -9,7 +9,7 @@ mkdir -p "$cache"
 log() { printf '[setup] %s\n' "$*"; }
 
 # --- 1. Debian packages ------------------------------------------------------------------------
-packages=(openfoam libopenfoam liggghts libliggghts-dev python3-numpy python3-matplotlib)
+packages=(openfoam libopenfoam liggghts libliggghts-dev python3-numpy python3-matplotlib python3-pytest)
 missing=()
 for p in "${packages[@]}" libopenmpi-dev; do
   dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing+=("$p")
@@ -53,3 +53,10 @@ if [ ! -f "$foam_src/.lninclude-done" ]; then
 else
   log "OpenFOAM headers present"
 fi
+
+# --- 3. Build: Rust library + cxx bridge, then the OpenFOAM side ---------------------------------
+log "building the Rust coupling library (cargo build --release)"
+(cd "$root" && cargo build --release -q -p coupling-shim)
+log "building the OpenFOAM models and cfdDemPisoFoam"
+make -s -C "$root/openfoam-models" -j"$(nproc)" FOAM_SRC="$foam_src/src"
+log "done: $root/build/bin/cfdDemPisoFoam"

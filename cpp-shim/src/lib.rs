@@ -1,1 +1,175 @@
+//! The cxx bridge: the only place where Rust meets C++.
+//!
+//! The bridge module only declares; the logic lives in `coupling-core`. Bulk data crosses as slices
+//! without copies: OpenFOAM's `vectorField` and LIGGGHTS' `double**` per-atom arrays are both
+//! contiguous `x0 y0 z0 x1 y1 z1 ...` runs of `f64`, which [`vectors`] views as `&[[f64; 3]]`.
+//! Every function the C++ side calls returns `Result` and runs inside a panic guard, so a bug turns
+//! into a C++ exception (and an OpenFOAM `FatalError`) instead of aborting across the boundary.
 
+mod force_set;
+mod guard;
+mod voidage;
+
+pub use force_set::{new_force_set, ForceSet};
+pub use voidage::{new_centre_voidage, Voidage};
+
+use coupling_core::error::CouplingError;
+
+#[cxx::bridge(namespace = "coupling")]
+pub mod ffi {
+    /// Totals of one voidage evaluation on this MPI rank (SI units).
+    #[derive(Debug, Clone, Copy, Default)]
+    pub struct VoidageSummary {
+        /// Volume of the particles located on this rank, m^3.
+        particle_volume: f64,
+        /// Solid volume that did not fit under `alphaMin`, m^3 (reported, never silently lost).
+        clipped_volume: f64,
+        /// Cells where the solid fraction was clipped.
+        clipped_cells: usize,
+        /// Largest solid fraction before clipping.
+        max_solid_fraction: f64,
+        /// Particles located on this rank.
+        located: usize,
+    }
+
+    /// Which fluid fields the enabled force models read, so the C++ side computes only those.
+    #[derive(Debug, Clone, Copy, Default)]
+    pub struct ForceNeeds {
+        pressure_gradient: bool,
+        fluid_acceleration: bool,
+    }
+
+    /// Per-step sums of the particle forces on this rank, N.
+    #[derive(Debug, Clone, Copy, Default)]
+    pub struct ForceSummary {
+        drag: [f64; 3],
+        total: [f64; 3],
+        /// Force whose reaction the fluid receives, N: drag plus explicit exchange.
+        exchanged: [f64; 3],
+    }
+
+    extern "Rust" {
+        /// A voidage (fluid fraction) model with its scratch memory.
+        type Voidage;
+        /// Particle centroid method (CFDEM `centre`), alpha_f bounded below by `alpha_min`.
+        fn new_centre_voidage(alpha_min: f64) -> Result<Box<Voidage>>;
+        /// Fills `fluid_fraction` (per cell) and `particle_fluid_fraction` (per particle).
+        #[allow(clippy::too_many_arguments)]
+        fn compute(
+            self: &mut Voidage,
+            positions: &[f64],
+            radii: &[f64],
+            cells: &[i32],
+            cell_centres: &[f64],
+            cell_volumes: &[f64],
+            fluid_fraction: &mut [f64],
+            particle_fluid_fraction: &mut [f64],
+        ) -> Result<VoidageSummary>;
+
+        /// The list of fluid force models with their per-particle scratch memory.
+        type ForceSet;
+        /// Fluid density (kg/m^3) and kinematic viscosity (m^2/s).
+        fn new_force_set(density: f64, kinematic_viscosity: f64) -> Result<Box<ForceSet>>;
+        fn add_ergun_wen_yu_drag(
+            self: &mut ForceSet,
+            switch_fraction: f64,
+            newton_drag_coefficient: f64,
+            blend_width: f64,
+        ) -> Result<()>;
+        fn add_pressure_gradient(self: &mut ForceSet);
+        fn add_archimedes(self: &mut ForceSet, gravity: [f64; 3]) -> Result<()>;
+        fn add_virtual_mass(self: &mut ForceSet, coefficient: f64) -> Result<()>;
+        fn needs(self: &ForceSet) -> ForceNeeds;
+        /// Forces on all particles (`force`, N, 3 per particle) and the implicit drag
+        /// coefficients (kg/s). `kinematic_pressure_gradient` is grad(p/rho) in m/s^2.
+        #[allow(clippy::too_many_arguments)]
+        fn compute(
+            self: &mut ForceSet,
+            positions: &[f64],
+            velocities: &[f64],
+            radii: &[f64],
+            cells: &[i32],
+            fluid_velocity: &[f64],
+            fluid_fraction: &[f64],
+            kinematic_pressure_gradient: &[f64],
+            fluid_acceleration: &[f64],
+            dt: f64,
+            force: &mut [f64],
+        ) -> Result<ForceSummary>;
+        /// Cell fields of the semi-implicit exchange from the last `compute`: Ksl (kg/(m^3 s)),
+        /// Us (m/s) and the explicit source (N/m^3).
+        #[allow(clippy::too_many_arguments)]
+        fn exchange_fields(
+            self: &ForceSet,
+            velocities: &[f64],
+            radii: &[f64],
+            cells: &[i32],
+            cell_volumes: &[f64],
+            ksl: &mut [f64],
+            us: &mut [f64],
+            explicit_source: &mut [f64],
+        ) -> Result<()>;
+        /// sum_c V_c (Ksl_c (Us_c - U_c) + S_c), N: the momentum the fluid receives.
+        fn fluid_momentum_source(
+            cell_volumes: &[f64],
+            ksl: &[f64],
+            us: &[f64],
+            fluid_velocity: &[f64],
+            explicit_source: &[f64],
+        ) -> Result<[f64; 3]>;
+
+        /// Host-cell value of a cell vector field at each particle (zero off this rank).
+        fn interpolate_cell_value_vector(cells: &[i32], field: &[f64], out: &mut [f64]) -> Result<()>;
+    }
+}
+
+/// Views a flat `x0 y0 z0 x1 ...` slice as vectors; `what` names it in the error.
+pub(crate) fn vectors<'a>(what: &'static str, flat: &'a [f64]) -> Result<&'a [[f64; 3]], CouplingError> {
+    let (chunks, rest) = flat.as_chunks::<3>();
+    if rest.is_empty() {
+        Ok(chunks)
+    } else {
+        Err(CouplingError::LengthMismatch { what, expected: 3 * chunks.len() + 3, found: flat.len() })
+    }
+}
+
+/// Mutable twin of [`vectors`].
+pub(crate) fn vectors_mut<'a>(
+    what: &'static str,
+    flat: &'a mut [f64],
+) -> Result<&'a mut [[f64; 3]], CouplingError> {
+    let len = flat.len();
+    let (chunks, rest) = flat.as_chunks_mut::<3>();
+    if rest.is_empty() {
+        Ok(chunks)
+    } else {
+        Err(CouplingError::LengthMismatch { what, expected: 3 * chunks.len() + 3, found: len })
+    }
+}
+
+fn interpolate_cell_value_vector(cells: &[i32], field: &[f64], out: &mut [f64]) -> Result<(), String> {
+    guard::run(|| {
+        let field = vectors("field", field)?;
+        let out = vectors_mut("out", out)?;
+        coupling_core::interpolation::cell_value_vector(cells, field, out)
+    })
+}
+
+fn fluid_momentum_source(
+    cell_volumes: &[f64],
+    ksl: &[f64],
+    us: &[f64],
+    fluid_velocity: &[f64],
+    explicit_source: &[f64],
+) -> Result<[f64; 3], String> {
+    guard::run(|| {
+        let no_centres: &[[f64; 3]] = &[];
+        coupling_core::exchange::fluid_momentum_source(
+            &coupling_core::mesh::MeshView::new(no_centres, cell_volumes)?,
+            ksl,
+            vectors("Us", us)?,
+            vectors("U", fluid_velocity)?,
+            vectors("explicit source", explicit_source)?,
+        )
+    })
+}

@@ -1,0 +1,324 @@
+#include "cfdDemCoupling.H"
+#include "modelSelection.H"
+#include "fvc.H"
+#include "clockTime.H"
+#include "Pstream.H"
+#include "ops.H"
+
+namespace
+{
+    using Foam::label;
+
+    Foam::label readInterval(const Foam::dictionary& dict)
+    {
+        const label n = dict.get<label>("couplingInterval");
+        if (n < 1)
+        {
+            FatalIOErrorInFunction(dict)
+                << "couplingInterval " << n << " in " << dict.name()
+                << " must be a whole number of DEM steps >= 1" << Foam::exit(Foam::FatalIOError);
+        }
+        return n;
+    }
+
+    Foam::fileName readScript(const Foam::dictionary& dict)
+    {
+        Foam::fileName script(dict.get<Foam::fileName>("demScript"));
+        script.expand();
+        return script;
+    }
+
+    int readRateForm(const Foam::dictionary& dict)
+    {
+        const Foam::word form(dict.getOrDefault<Foam::word>("voidfractionRate", "solidFlux"));
+        const Foam::wordList valid{"solidFlux", "timeDerivative", "none"};
+        const Foam::label index = valid.find(form);
+        if (index < 0)
+        {
+            Foam::unknownModel(dict, "voidfractionRate", form, valid);
+        }
+        return int(index);
+    }
+
+    Foam::scalar seconds(const Foam::clockTime& clock)
+    {
+        return clock.elapsedTime();
+    }
+}
+
+
+Foam::cfdDemCoupling::cfdDemCoupling
+(
+    const fvMesh& mesh,
+    const dimensionedScalar& rho,
+    const dimensionedScalar& nu
+)
+:
+    mesh_(mesh),
+    dict_
+    (
+        IOobject
+        (
+            "couplingProperties",
+            mesh.time().constant(),
+            mesh,
+            IOobject::MUST_READ,
+            IOobject::NO_WRITE
+        )
+    ),
+    couplingInterval_(readInterval(dict_)),
+    rateForm_(rateForm(readRateForm(dict_))),
+    voidage_(voidFractionModel::New(dict_, mesh)),
+    interpolation_(interpolationModel::New(dict_, mesh)),
+    forces_
+    (
+        checkedSetup(dict_, [&] { return coupling::new_force_set(rho.value(), nu.value()); })
+    ),
+    forceModels_(forceModel::NewList(dict_, mesh, *forces_)),
+    needs_(forces_->needs()),
+    dem_(readScript(dict_))
+{
+    const scalar cfdStep = mesh.time().deltaTValue();
+    const scalar demStep = dem_.demTimeStep();
+    if (mag(couplingInterval_*demStep - cfdStep) > 1e-9*cfdStep)
+    {
+        FatalIOErrorInFunction(dict_)
+            << "CFD deltaT " << cfdStep << " s (system/controlDict) is not couplingInterval "
+            << couplingInterval_ << " x DEM timestep " << demStep << " s (" << readScript(dict_)
+            << ") = " << couplingInterval_*demStep << " s." << nl
+            << "Set couplingInterval to " << cfdStep/demStep
+            << " or change one of the two time steps." << exit(FatalIOError);
+    }
+    Info<< "Coupling: " << couplingInterval_ << " DEM steps of " << demStep
+        << " s per CFD step of " << cfdStep << " s" << nl << endl;
+
+    if (Pstream::master())
+    {
+        const fileName dir(mesh.time().globalPath()/"postProcessing"/"cfdDemCoupling");
+        mkDir(dir);
+        csv_.reset(new OFstream(dir/"coupling.csv"));
+        csv_()
+            << "time,nParticles,nLost,alphaMin,alphaMax,solidVolume,clippedVolume,clippedCells,"
+            << "maxSolidFractionUnclipped,dragX,dragY,dragZ,forceX,forceY,forceZ,"
+            << "fluidMomentumX,fluidMomentumY,fluidMomentumZ,momentumBalanceError,"
+            << "wallDEM,wallLocate,wallVoidage,wallForces" << nl;
+        csv_().precision(12);
+    }
+}
+
+
+void Foam::cfdDemCoupling::resize(label nSlots)
+{
+    if (cells_.size() != nSlots)
+    {
+        cells_.setSize(nSlots, -1);
+        particleVoidfraction_.setSize(nSlots, 1);
+        fluidVelocity_.setSize(nSlots, Zero);
+        pressureGradient_.setSize(needs_.pressure_gradient ? nSlots : 0, Zero);
+        fluidAcceleration_.setSize(needs_.fluid_acceleration ? nSlots : 0, Zero);
+    }
+}
+
+
+void Foam::cfdDemCoupling::locate(const particleSlots& slots)
+{
+    label present = 0, found = 0;
+    for (label i = 0; i < slots.n; ++i)
+    {
+        if (slots.radii[i] <= 0)
+        {
+            cells_[i] = -1;
+            continue;
+        }
+        ++present;
+        const point p(slots.positions[3*i], slots.positions[3*i + 1], slots.positions[3*i + 2]);
+        // A particle that stayed in its cell needs no search.
+        const label previous = cells_[i];
+        if (previous < 0 || !mesh_.pointInCell(p, previous))
+        {
+            cells_[i] = mesh_.findCell(p);
+        }
+        if (cells_[i] >= 0) ++found;
+    }
+
+    if (Pstream::parRun())
+    {
+        // A point on a processor face may be claimed by both sides: the highest rank keeps it.
+        labelList owner(slots.n, -1);
+        forAll(owner, i)
+        {
+            if (cells_[i] >= 0) owner[i] = Pstream::myProcNo();
+        }
+        Pstream::listCombineGather(owner, maxEqOp<label>());
+        Pstream::listCombineScatter(owner);
+        found = 0;
+        forAll(owner, i)
+        {
+            if (cells_[i] >= 0 && owner[i] != Pstream::myProcNo()) cells_[i] = -1;
+            if (cells_[i] >= 0) ++found;
+        }
+        reduce(found, sumOp<label>());
+    }
+    nParticles_ = present;
+    nLost_ = present - found;
+}
+
+
+void Foam::cfdDemCoupling::evolve
+(
+    volScalarField& voidfraction,
+    const volVectorField& U,
+    const volScalarField& p,
+    const surfaceScalarField& phi,
+    volVectorField& Us,
+    volScalarField& Ksl,
+    volVectorField& explicitSource
+)
+{
+    clockTime clock;
+
+    // 1. DEM: advance with the forces of the previous step.
+    dem_.run(couplingInterval_);
+    const label nSlots = dem_.pull();
+    times_.dem = seconds(clock);
+
+    // 2. Locate.
+    resize(nSlots);
+    particleSlots slots;
+    slots.n = nSlots;
+    slots.positions = dem_.positions();
+    slots.velocities = dem_.velocities();
+    slots.radii = dem_.radii();
+    slots.cells = cells_.cdata();
+    locate(slots);
+    if (nLost_ > 0)
+    {
+        nLostTotal_ = max(nLostTotal_, nLost_);
+    }
+    times_.locate = seconds(clock) - times_.dem;
+
+    // 3. Voidage.
+    voidTotals_ = voidage_->compute(slots, voidfraction, particleVoidfraction_);
+    times_.voidage = seconds(clock) - times_.dem - times_.locate;
+
+    // 4. Interpolation and forces, only of the fields the enabled forces read.
+    interpolation_->interpolate(U, slots, flatMutable(fluidVelocity_));
+    if (needs_.pressure_gradient)
+    {
+        interpolation_->interpolate(fvc::grad(p)(), slots, flatMutable(pressureGradient_));
+    }
+    if (needs_.fluid_acceleration)
+    {
+        const volVectorField DUDt(fvc::ddt(U) + fvc::div(phi/fvc::interpolate(voidfraction), U) - fvc::div(phi/fvc::interpolate(voidfraction))*U);
+        interpolation_->interpolate(DUDt, slots, flatMutable(fluidAcceleration_));
+    }
+    rust::Slice<double> force(dem_.force(), size_t(3*nSlots));
+    const scalar dt = mesh_.time().deltaTValue();
+    forceTotals_ = checkedStep("fluid forces", [&]
+    {
+        return forces_->compute
+        (
+            slots.positionSlice(), slots.velocitySlice(), slots.radiusSlice(), slots.cellSlice(),
+            flat(fluidVelocity_), flat(particleVoidfraction_), flat(pressureGradient_),
+            flat(fluidAcceleration_), dt, force
+        );
+    });
+
+    // 5. Exchange fields for the semi-implicit fluid momentum equation.
+    checkedStep("exchange fields", [&]
+    {
+        forces_->exchange_fields
+        (
+            slots.velocitySlice(), slots.radiusSlice(), slots.cellSlice(), flat(mesh_.V().field()),
+            flatMutable(Ksl.primitiveFieldRef()), flatMutable(Us.primitiveFieldRef()),
+            flatMutable(explicitSource.primitiveFieldRef())
+        );
+    });
+    Ksl.correctBoundaryConditions();
+    Us.correctBoundaryConditions();
+    explicitSource.correctBoundaryConditions();
+    const std::array<double, 3> momentum = checkedStep("momentum balance", [&]
+    {
+        return coupling::fluid_momentum_source
+        (
+            flat(mesh_.V().field()), flat(Ksl.primitiveField()), flat(Us.primitiveField()),
+            flat(U.primitiveField()), flat(explicitSource.primitiveField())
+        );
+    });
+    fluidMomentum_ = vector(momentum[0], momentum[1], momentum[2]);
+    reduce(fluidMomentum_, sumOp<vector>());
+    reduce(voidTotals_.particle_volume, sumOp<scalar>());
+    reduce(voidTotals_.clipped_volume, sumOp<scalar>());
+    reduce(voidTotals_.max_solid_fraction, maxOp<scalar>());
+    for (int c = 0; c < 3; ++c)
+    {
+        reduce(forceTotals_.drag[c], sumOp<scalar>());
+        reduce(forceTotals_.total[c], sumOp<scalar>());
+        reduce(forceTotals_.exchanged[c], sumOp<scalar>());
+    }
+    label clippedCells = label(voidTotals_.clipped_cells);
+    reduce(clippedCells, sumOp<label>());
+    voidTotals_.clipped_cells = size_t(clippedCells);
+
+    dem_.push();
+    times_.forces = seconds(clock) - times_.dem - times_.locate - times_.voidage;
+
+    writeRow();
+}
+
+
+void Foam::cfdDemCoupling::writeRow()
+{
+    const scalar alphaLo = gMin(mesh_.lookupObject<volScalarField>("voidfraction").primitiveField());
+    const scalar alphaHi = gMax(mesh_.lookupObject<volScalarField>("voidfraction").primitiveField());
+    if (!csv_.valid()) return;
+
+    const vector exchanged(forceTotals_.exchanged[0], forceTotals_.exchanged[1], forceTotals_.exchanged[2]);
+    // The fluid receives minus what the particles receive.
+    const scalar scale = max(mag(exchanged), VSMALL);
+    const scalar balance = mag(fluidMomentum_ + exchanged)/scale;
+
+    OFstream& os = csv_();
+    os  << mesh_.time().value() << ',' << nParticles_ << ',' << nLost_ << ','
+        << alphaLo << ',' << alphaHi << ','
+        << voidTotals_.particle_volume << ',' << voidTotals_.clipped_volume << ','
+        << voidTotals_.clipped_cells << ',' << voidTotals_.max_solid_fraction << ','
+        << forceTotals_.drag[0] << ',' << forceTotals_.drag[1] << ',' << forceTotals_.drag[2] << ','
+        << forceTotals_.total[0] << ',' << forceTotals_.total[1] << ',' << forceTotals_.total[2] << ','
+        << fluidMomentum_.x() << ',' << fluidMomentum_.y() << ',' << fluidMomentum_.z() << ','
+        << balance << ','
+        << times_.dem << ',' << times_.locate << ',' << times_.voidage << ',' << times_.forces << nl;
+    os.flush();
+}
+
+
+Foam::tmp<Foam::volScalarField> Foam::cfdDemCoupling::voidfractionRate
+(
+    const volScalarField& voidfraction,
+    const volVectorField& Us
+) const
+{
+    switch (rateForm_)
+    {
+        case rateForm::timeDerivative:
+            return fvc::ddt(voidfraction);
+        case rateForm::solidFlux:
+            return fvc::div(fvc::flux((1 - voidfraction)*Us));
+        default:
+            return tmp<volScalarField>::New
+            (
+                IOobject("voidfractionRate", mesh_.time().timeName(), mesh_),
+                mesh_,
+                dimensionedScalar("zero", dimless/dimTime, Zero)
+            );
+    }
+}
+
+
+void Foam::cfdDemCoupling::writeRestart()
+{
+    // Written at the CFD write times, so that the two restart together.
+    const fileName dir("../DEM/restart");
+    if (Pstream::master()) mkDir(dir);
+    dem_.command("write_restart " + std::string(dir/("liggghts.restart." + mesh_.time().timeName())));
+}

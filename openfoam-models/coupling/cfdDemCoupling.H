@@ -1,0 +1,140 @@
+/*---------------------------------------------------------------------------*\
+Class
+    Foam::cfdDemCoupling
+
+Description
+    One coupling step between the fluid and LIGGGHTS, in stages: DEM run,
+    locate, voidage, interpolation + forces, exchange fields. Reads
+    constant/couplingProperties:
+
+    \table
+        Property          | Description                        | Required | Default
+        couplingInterval  | DEM steps per CFD step             | yes      |
+        demScript         | LIGGGHTS script, relative to CFD/  | yes      |
+        voidFractionModel | centre                             | yes      |
+        interpolationModel| cellValue                          | yes      |
+        forceModels       | list of force models               | yes      |
+        voidfractionRate  | solidFlux, timeDerivative or none  | no       | solidFlux
+    \endtable
+
+    voidfractionRate sets the d(alpha_f)/dt source of the pressure
+    equation. timeDerivative differentiates the voidage field in time; with
+    the centroid method a particle crossing a face changes two cells'
+    voidage in one step, and that spike drives the pressure (the force
+    oscillations CFDEM users know). solidFlux uses the particle continuity
+    equation instead, d(alpha_f)/dt = div(alpha_s Us), which is smooth;
+    none drops the term (a fixed bed).
+
+    The CFD time step must equal couplingInterval DEM time steps; the run
+    is refused before its first step otherwise. Each step appends a row to
+    postProcessing/cfdDemCoupling/coupling.csv.
+
+SourceFiles
+    cfdDemCoupling.C
+
+\*---------------------------------------------------------------------------*/
+
+#ifndef cfdDemCoupling_H
+#define cfdDemCoupling_H
+
+#include "fvMesh.H"
+#include "volFields.H"
+#include "surfaceFields.H"
+#include "IOdictionary.H"
+#include "OFstream.H"
+#include "particleSlots.H"
+#include "liggghtsCoupling.H"
+#include "voidFractionModel.H"
+#include "interpolationModel.H"
+#include "forceModel.H"
+
+namespace Foam
+{
+
+class cfdDemCoupling
+{
+public:
+
+    //- Wall time of the last coupling step per stage [s]
+    struct stageTimes
+    {
+        scalar dem = 0, locate = 0, voidage = 0, forces = 0;
+    };
+
+private:
+
+    const fvMesh& mesh_;
+    IOdictionary dict_;
+    const label couplingInterval_;
+
+    enum class rateForm { solidFlux, timeDerivative, none };
+    const rateForm rateForm_;
+
+    // The models come before LIGGGHTS: a bad dictionary is refused before the DEM starts.
+    autoPtr<voidFractionModel> voidage_;
+    autoPtr<interpolationModel> interpolation_;
+    rust::Box<coupling::ForceSet> forces_;
+    PtrList<forceModel> forceModels_;
+    coupling::ForceNeeds needs_;
+    liggghtsCoupling dem_;
+
+    // Per-slot scratch, resized only when the slot count changes
+    labelList cells_;
+    scalarField particleVoidfraction_;
+    vectorField fluidVelocity_, pressureGradient_, fluidAcceleration_;
+    vectorField explicitSourceField_;
+
+    // Last step's totals
+    label nParticles_ = 0;
+    label nLost_ = 0;
+    label nLostTotal_ = 0;
+    voidageTotals voidTotals_;
+    coupling::ForceSummary forceTotals_;
+    vector fluidMomentum_ = Zero;
+    stageTimes times_;
+
+    autoPtr<OFstream> csv_;
+
+    void resize(label nSlots);
+    void locate(const particleSlots& slots);
+    void writeRow();
+
+public:
+
+    cfdDemCoupling
+    (
+        const fvMesh& mesh,
+        const dimensionedScalar& rho,
+        const dimensionedScalar& nu
+    );
+
+    //- Advance the DEM one CFD step and update the coupling fields
+    void evolve
+    (
+        volScalarField& voidfraction,
+        const volVectorField& U,
+        const volScalarField& p,
+        const surfaceScalarField& phi,
+        volVectorField& Us,
+        volScalarField& Ksl,
+        volVectorField& explicitSource
+    );
+
+    //- d(alpha_f)/dt for the pressure equation [1/s] (voidfractionRate)
+    tmp<volScalarField> voidfractionRate
+    (
+        const volScalarField& voidfraction,
+        const volVectorField& Us
+    ) const;
+
+    //- Write the DEM restart beside the CFD time folder
+    void writeRestart();
+
+    label nParticles() const { return nParticles_; }
+    label nLost() const { return nLostTotal_; }
+    const stageTimes& times() const { return times_; }
+};
+
+} // End namespace Foam
+
+#endif

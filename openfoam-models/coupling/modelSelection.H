@@ -1,0 +1,68 @@
+/*---------------------------------------------------------------------------*\
+Description
+    Error reporting shared by the model families: an unknown model name
+    lists the valid names; an error raised by the Rust side while a model
+    is set up becomes a FatalIOError against the dictionary it came from.
+
+\*---------------------------------------------------------------------------*/
+
+#ifndef modelSelection_H
+#define modelSelection_H
+
+#include "dictionary.H"
+#include "wordList.H"
+#include "error.H"
+#include "rust/cxx.h"
+
+namespace Foam
+{
+
+inline void unknownModel
+(
+    const dictionary& dict,
+    const word& keyword,
+    const word& name,
+    const wordList& valid
+)
+{
+    FatalIOErrorInFunction(dict)
+        << "Unknown " << keyword << " '" << name << "' in " << dict.name() << nl
+        << "Valid " << keyword << " types are: " << valid
+        << exit(FatalIOError);
+}
+
+//- Run a Rust set-up call; its error message names the keyword and value
+template<class Call>
+inline auto checkedSetup(const dictionary& dict, Call&& call) -> decltype(call())
+{
+    try
+    {
+        return call();
+    }
+    catch (const rust::Error& e)
+    {
+        FatalIOErrorInFunction(dict)
+            << "In " << dict.name() << ": " << e.what() << exit(FatalIOError);
+    }
+    return call();  // not reached: exit(FatalIOError) throws or aborts
+}
+
+//- Run a per-step Rust call; an error there is a bug or corrupt data
+template<class Call>
+inline auto checkedStep(const char* what, Call&& call) -> decltype(call())
+{
+    try
+    {
+        return call();
+    }
+    catch (const rust::Error& e)
+    {
+        FatalErrorInFunction
+            << what << ": " << e.what() << exit(FatalError);
+    }
+    return call();
+}
+
+} // End namespace Foam
+
+#endif

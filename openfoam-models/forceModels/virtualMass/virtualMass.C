@@ -1,0 +1,26 @@
+#include "virtualMass.H"
+#include "modelSelection.H"
+#include "addToRunTimeSelectionTable.H"
+
+
+namespace Foam
+{
+namespace forceModels
+{
+    defineTypeNameAndDebug(virtualMass, 0);
+    addToRunTimeSelectionTable(forceModel, virtualMass, dictionary);
+}
+}
+
+
+Foam::forceModels::virtualMass::virtualMass
+(
+    const dictionary& couplingDict,
+    const fvMesh& mesh,
+    coupling::ForceSet& forces
+)
+{
+    const dictionary& props = couplingDict.subDict("virtualMassProps");
+    const scalar coefficient = props.getOrDefault<scalar>("coefficient", 0.5);
+    checkedSetup(props, [&] { forces.add_virtual_mass(coefficient); });
+}

@@ -1,0 +1,32 @@
+#include "interpolationModel.H"
+#include "modelSelection.H"
+
+namespace Foam
+{
+    defineTypeNameAndDebug(interpolationModel, 0);
+    defineRunTimeSelectionTable(interpolationModel, dictionary);
+}
+
+
+Foam::interpolationModel::interpolationModel(const fvMesh& mesh)
+:
+    mesh_(mesh)
+{}
+
+
+Foam::autoPtr<Foam::interpolationModel> Foam::interpolationModel::New
+(
+    const dictionary& couplingDict,
+    const fvMesh& mesh
+)
+{
+    const word modelType(couplingDict.get<word>("interpolationModel"));
+    Info<< "Selecting interpolationModel " << modelType << endl;
+
+    auto cstrIter = dictionaryConstructorTablePtr_->cfind(modelType);
+    if (!cstrIter.found())
+    {
+        unknownModel(couplingDict, "interpolationModel", modelType, dictionaryConstructorTablePtr_->sortedToc());
+    }
+    return autoPtr<interpolationModel>(cstrIter()(couplingDict, mesh));
+}

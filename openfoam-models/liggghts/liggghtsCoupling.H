@@ -1,0 +1,82 @@
+/*---------------------------------------------------------------------------*\
+Class
+    Foam::liggghtsCoupling
+
+Description
+    LIGGGHTS 3.8.0 run in-process through its CFD-coupling library
+    interface (library_cfd_coupling.h), behind a private implementation so
+    that no LIGGGHTS header reaches an OpenFOAM header.
+
+    Particle data are global arrays indexed by tag - 1 (LIGGGHTS sums each
+    array over the ranks, so every rank sees every particle and a rank
+    fills only the particles it owns, zero elsewhere). A slot whose radius
+    is zero holds no particle (a deleted or not yet inserted tag).
+
+    All calls are collective: every rank must make them in the same order.
+
+SourceFiles
+    liggghtsCoupling.C
+
+\*---------------------------------------------------------------------------*/
+
+#ifndef liggghtsCoupling_H
+#define liggghtsCoupling_H
+
+#include "fileName.H"
+#include "scalar.H"
+#include "label.H"
+#include <memory>
+
+namespace Foam
+{
+
+class liggghtsCoupling
+{
+    struct implementation;
+    std::unique_ptr<implementation> impl_;
+
+public:
+
+    //- Start LIGGGHTS on a duplicate of MPI_COMM_WORLD and read the script
+    //  (relative to the current working directory). Starts MPI if the
+    //  serial OpenFOAM run did not.
+    explicit liggghtsCoupling(const fileName& script);
+
+    ~liggghtsCoupling();
+
+    liggghtsCoupling(const liggghtsCoupling&) = delete;
+    void operator=(const liggghtsCoupling&) = delete;
+
+    //- DEM time step set by the script [s]
+    scalar demTimeStep() const;
+
+    //- Advance the DEM by nSteps steps with the forces last pushed
+    void run(label nSteps);
+
+    //- Run one LIGGGHTS input command (e.g. write_restart)
+    void command(const std::string& line);
+
+    //- Pull positions, velocities and radii; resizes the arrays when the
+    //  highest tag changed. Returns the number of slots (highest tag).
+    label pull();
+
+    //- Number of slots of the arrays (highest tag at the last pull)
+    label nSlots() const;
+
+    //- Contiguous x0 y0 z0 x1 ... [m], nSlots()*3 values
+    const double* positions() const;
+    //- [m/s]
+    const double* velocities() const;
+    //- [m], zero for an empty slot
+    const double* radii() const;
+
+    //- Fluid force per slot [N], nSlots()*3 values, filled by the caller
+    double* force();
+
+    //- Hand the force array to the DEM (zero torque alongside)
+    void push();
+};
+
+} // End namespace Foam
+
+#endif

@@ -1,0 +1,85 @@
+/*---------------------------------------------------------------------------*\
+Application
+    cfdDemPisoFoam
+
+Description
+    Transient incompressible fluid with DEM particles (LIGGGHTS in-process):
+    volume-averaged PISO, model A, laminar, semi-implicit drag. The coupling
+    physics (voidage, interpolation, forces, exchange fields) is computed by
+    the Rust library behind the models selected in
+    constant/couplingProperties; see docs/models.md.
+
+    p is the kinematic pressure with the hydrostatic part removed,
+    (p - rho_f g.x)/rho_f; the particles' buoyancy comes from the Archimedes
+    force model.
+
+Usage
+    cd CFD && cfdDemPisoFoam [-parallel]
+
+\*---------------------------------------------------------------------------*/
+
+// The LIGGGHTS wrapper keeps its headers to itself, so fvCFD.H can come first here.
+#include "fvCFD.H"
+#include "pisoControl.H"
+#include "cfdDemCoupling.H"
+#include "clockTime.H"
+
+int main(int argc, char *argv[])
+{
+    argList::addNote
+    (
+        "Coupled CFD-DEM (OpenFOAM + LIGGGHTS) with the coupling physics in Rust"
+    );
+
+    #include "postProcess.H"
+    #include "addCheckCaseOptions.H"
+    #include "setRootCaseLists.H"
+    #include "createTime.H"
+    #include "createMesh.H"
+    #include "createPisoControl.H"
+    #include "createFields.H"
+
+    cfdDemCoupling coupling(mesh, rho, nu);
+
+    const scalar startTime = runTime.value();
+    const scalar endTime = runTime.endTime().value();
+    clockTime wallClock;
+    scalar fluidTime = 0;
+
+    Info<< "\nStarting time loop\n" << endl;
+
+    while (runTime.loop())
+    {
+        coupling.evolve(voidfraction, U, p, phi, Us, Ksl, explicitSource);
+
+        clockTime fluidClock;
+        #include "UEqn.H"
+        const volScalarField voidfractionRate(coupling.voidfractionRate(voidfraction, Us));
+        while (piso.correct())
+        {
+            #include "pEqn.H"
+        }
+        fluidTime = fluidClock.elapsedTime();
+
+        if (runTime.writeTime())
+        {
+            coupling.writeRestart();
+        }
+        runTime.write();
+
+        const scalar elapsed = wallClock.elapsedTime();
+        const scalar done = (runTime.value() - startTime)/max(endTime - startTime, VSMALL);
+        const auto& t = coupling.times();
+        Info<< "Time = " << runTime.timeName()
+            << "  " << label(100*done) << "%  ETA " << label(elapsed*(1 - done)/max(done, VSMALL)) << " s"
+            << "  particles " << coupling.nParticles() << " (lost " << coupling.nLost() << ")"
+            << "  wall s: DEM " << t.dem << " locate+voidage " << t.locate + t.voidage
+            << " forces " << t.forces << " fluid " << fluidTime << endl;
+    }
+
+    Info<< "ExecutionTime = " << runTime.elapsedCpuTime() << " s"
+        << "  ClockTime = " << runTime.elapsedClockTime() << " s" << nl << endl;
+    Info<< "End\n" << endl;
+
+    return 0;
+}

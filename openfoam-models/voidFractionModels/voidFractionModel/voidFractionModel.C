@@ -1,0 +1,32 @@
+#include "voidFractionModel.H"
+#include "modelSelection.H"
+
+namespace Foam
+{
+    defineTypeNameAndDebug(voidFractionModel, 0);
+    defineRunTimeSelectionTable(voidFractionModel, dictionary);
+}
+
+
+Foam::voidFractionModel::voidFractionModel(const fvMesh& mesh)
+:
+    mesh_(mesh)
+{}
+
+
+Foam::autoPtr<Foam::voidFractionModel> Foam::voidFractionModel::New
+(
+    const dictionary& couplingDict,
+    const fvMesh& mesh
+)
+{
+    const word modelType(couplingDict.get<word>("voidFractionModel"));
+    Info<< "Selecting voidFractionModel " << modelType << endl;
+
+    auto cstrIter = dictionaryConstructorTablePtr_->cfind(modelType);
+    if (!cstrIter.found())
+    {
+        unknownModel(couplingDict, "voidFractionModel", modelType, dictionaryConstructorTablePtr_->sortedToc());
+    }
+    return autoPtr<voidFractionModel>(cstrIter()(couplingDict, mesh));
+}

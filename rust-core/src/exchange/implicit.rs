@@ -1,0 +1,295 @@
+//! `implicit`: drag handed to the fluid as Ksl (Us - U), other forces as an explicit source.
+
+use nalgebra::Vector3;
+
+use crate::error::{check_len, CouplingError, Result};
+use crate::mesh::MeshView;
+use crate::particles::ParticleView;
+
+/// Totals of one [`exchange_fields`] call on this rank.
+///
+/// The drag on the particles, sum k_d (u - v), needs the fluid velocity u and is therefore not
+/// known here; [`fluid_momentum_source`] gives its reaction once U is known.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct ExchangeReport {
+    /// sum_p k_d,p over the located particles, kg/s (= sum_c Ksl_c V_c).
+    pub total_drag_coefficient: f64,
+    /// sum_p k_d,p v_p over the located particles, N (= sum_c Ksl_c Us_c V_c).
+    pub drag_weighted_velocity: [f64; 3],
+    /// sum_p of the explicit (non-drag) forces on the located particles, N
+    /// (= -sum_c explicit_source_c V_c).
+    pub explicit_on_particles: [f64; 3],
+    /// Number of particles located on this rank.
+    pub located: usize,
+}
+
+/// Assembles the cell fields of the fluid momentum exchange (paper eq 1-4, F_pf):
+///
+/// * `ksl`_c = sum_{p in c} k_d,p / V_c, kg/(m^3 s);
+/// * `us`_c = sum_{p in c} k_d,p v_p / sum_{p in c} k_d,p, m/s (0 where sum k_d = 0);
+/// * `explicit_source`_c = -sum_{p in c} F_explicit,p / V_c, N/m^3.
+///
+/// The fluid equation then carries the source Ksl (Us - U) + explicit_source (N/m^3), with the
+/// Ksl U part treated implicitly; per cell its integral is minus the drag and explicit forces on
+/// the particles of the cell when the particles see the cell value of U (cell-value
+/// interpolation). Particles with `cell == -1` contribute nothing.
+///
+/// # Errors
+/// [`CouplingError::LengthMismatch`] (per-particle inputs of length n_particles, outputs of
+/// length n_cells), [`CouplingError::InvalidCell`], [`CouplingError::NonFinite`] or
+/// [`CouplingError::InvalidValue`] (`drag_coefficient` < 0). Outputs are untouched on error.
+pub fn exchange_fields(
+    particles: &ParticleView,
+    mesh: &MeshView,
+    drag_coefficient: &[f64],
+    exchange_explicit: &[[f64; 3]],
+    ksl: &mut [f64],
+    us: &mut [[f64; 3]],
+    explicit_source: &mut [[f64; 3]],
+) -> Result<ExchangeReport> {
+    particles.check_lengths()?;
+    mesh.check_lengths()?;
+    let n = particles.len();
+    let n_cells = mesh.n_cells();
+    check_len("drag_coefficient", n, drag_coefficient.len())?;
+    check_len("exchange_explicit", n, exchange_explicit.len())?;
+    check_len("ksl", n_cells, ksl.len())?;
+    check_len("us", n_cells, us.len())?;
+    check_len("explicit_source", n_cells, explicit_source.len())?;
+    for i in 0..n {
+        if particles.host_cell(i, n_cells)?.is_none() {
+            continue;
+        }
+        let k = drag_coefficient[i];
+        if !k.is_finite() {
+            return Err(CouplingError::NonFinite {
+                what: "drag_coefficient",
+                index: i,
+            });
+        }
+        if k < 0.0 {
+            return Err(CouplingError::InvalidValue {
+                what: "drag_coefficient",
+                index: i,
+                value: k,
+                valid: "[0, inf) kg/s",
+            });
+        }
+        if !exchange_explicit[i].iter().all(|c| c.is_finite()) {
+            return Err(CouplingError::NonFinite {
+                what: "exchange_explicit",
+                index: i,
+            });
+        }
+    }
+
+    ksl.fill(0.0);
+    us.fill([0.0; 3]);
+    explicit_source.fill([0.0; 3]);
+    let mut report = ExchangeReport::default();
+    let mut kv_total = Vector3::zeros();
+    let mut explicit_total = Vector3::zeros();
+    for i in 0..n {
+        let Ok(Some(c)) = particles.host_cell(i, n_cells) else {
+            continue;
+        };
+        let k = drag_coefficient[i];
+        let kv = k * Vector3::from(particles.velocities[i]);
+        let fe = Vector3::from(exchange_explicit[i]);
+        ksl[c] += k;
+        add_to(&mut us[c], kv);
+        add_to(&mut explicit_source[c], fe);
+        report.total_drag_coefficient += k;
+        kv_total += kv;
+        explicit_total += fe;
+        report.located += 1;
+    }
+    for c in 0..n_cells {
+        let v_c = mesh.cell_volumes[c];
+        let k_sum = ksl[c];
+        us[c] = if k_sum > 0.0 {
+            (Vector3::from(us[c]) / k_sum).into()
+        } else {
+            [0.0; 3]
+        };
+        ksl[c] = k_sum / v_c;
+        explicit_source[c] = (-Vector3::from(explicit_source[c]) / v_c).into();
+    }
+    report.drag_weighted_velocity = kv_total.into();
+    report.explicit_on_particles = explicit_total.into();
+    Ok(report)
+}
+
+/// Total momentum source of the particles on the fluid, N:
+/// sum_c V_c (Ksl_c (Us_c - U_c) + explicit_source_c), with U the interstitial fluid velocity
+/// (m/s) per cell. With cell-value interpolation it equals minus the sum of the drag and explicit
+/// forces on the particles (Newton's third law; checked in the tests).
+///
+/// # Errors
+/// [`CouplingError::LengthMismatch`] unless every slice has n_cells entries,
+/// [`CouplingError::NonFinite`] for a non-finite result.
+pub fn fluid_momentum_source(
+    mesh: &MeshView,
+    ksl: &[f64],
+    us: &[[f64; 3]],
+    fluid_velocity: &[[f64; 3]],
+    explicit_source: &[[f64; 3]],
+) -> Result<[f64; 3]> {
+    mesh.check_lengths()?;
+    let n_cells = mesh.n_cells();
+    check_len("ksl", n_cells, ksl.len())?;
+    check_len("us", n_cells, us.len())?;
+    check_len("fluid_velocity", n_cells, fluid_velocity.len())?;
+    check_len("explicit_source", n_cells, explicit_source.len())?;
+    let mut total = Vector3::zeros();
+    for c in 0..n_cells {
+        let slip = Vector3::from(us[c]) - Vector3::from(fluid_velocity[c]);
+        total += mesh.cell_volumes[c] * (ksl[c] * slip + Vector3::from(explicit_source[c]));
+    }
+    if total.iter().all(|x| x.is_finite()) {
+        Ok(total.into())
+    } else {
+        Err(CouplingError::NonFinite {
+            what: "fluid momentum source",
+            index: 0,
+        })
+    }
+}
+
+fn add_to(a: &mut [f64; 3], b: Vector3<f64>) {
+    a[0] += b.x;
+    a[1] += b.y;
+    a[2] += b.z;
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::drag::{ErgunWenYu, FluidProperties};
+    use crate::forces::{compute_forces, FluidAtParticles, ForceModel, ForceOutputs, VirtualMass};
+    use crate::interpolation::{cell_value_scalar, cell_value_vector};
+    use crate::test_util::SplitMix64;
+
+    #[test]
+    fn single_cell_fields_by_hand() {
+        let centres = [[0.0; 3], [1.0, 0.0, 0.0]];
+        let volumes = [2.0, 1.0];
+        let mesh = MeshView::new(&centres, &volumes).unwrap();
+        let pos = [[0.0; 3]; 3];
+        let vel = [[1.0, 0.0, 0.0], [0.0, 3.0, 0.0], [9.0; 3]];
+        let p = ParticleView::new(&pos, &vel, &[0.1; 3], &[0, 0, -1]).unwrap();
+        let k = [1.0, 3.0, 5.0];
+        let fe = [[0.0, 0.0, 2.0], [0.0, 0.0, 4.0], [1.0; 3]];
+        let mut ksl = [9.0; 2];
+        let mut us = [[9.0; 3]; 2];
+        let mut ex = [[9.0; 3]; 2];
+        let rep = exchange_fields(&p, &mesh, &k, &fe, &mut ksl, &mut us, &mut ex).unwrap();
+        assert_eq!(ksl, [2.0, 0.0]); // (1 + 3) / 2
+        assert_eq!(us, [[0.25, 2.25, 0.0], [0.0; 3]]); // (1*1, 3*3, 0) / 4
+        assert_eq!(ex, [[0.0, 0.0, -3.0], [0.0; 3]]); // -(2 + 4) / 2
+        assert_eq!(rep.located, 2);
+        assert_eq!(rep.total_drag_coefficient, 4.0);
+        assert_eq!(rep.drag_weighted_velocity, [1.0, 9.0, 0.0]);
+        assert_eq!(rep.explicit_on_particles, [0.0, 0.0, 6.0]);
+    }
+
+    #[test]
+    fn rejects_negative_drag_coefficient() {
+        let centres = [[0.0; 3]];
+        let mesh = MeshView::new(&centres, &[1.0]).unwrap();
+        let pos = [[0.0; 3]];
+        let p = ParticleView::new(&pos, &pos, &[0.1], &[0]).unwrap();
+        let r = exchange_fields(
+            &p,
+            &mesh,
+            &[-1.0],
+            &[[0.0; 3]],
+            &mut [0.0],
+            &mut [[0.0; 3]],
+            &mut [[0.0; 3]],
+        );
+        assert!(matches!(r, Err(CouplingError::InvalidValue { .. })));
+        assert!(
+            fluid_momentum_source(&mesh, &[0.0; 2], &[[0.0; 3]], &[[0.0; 3]], &[[0.0; 3]]).is_err()
+        );
+    }
+
+    /// Newton's third law: fluid source == -(sum of drag + explicit forces on particles).
+    #[test]
+    fn fluid_source_balances_particle_forces() {
+        let mut rng = SplitMix64::new(2023);
+        for _trial in 0..20 {
+            let n_cells = 1 + rng.below(40) as usize;
+            let centres: Vec<[f64; 3]> = (0..n_cells).map(|_| rng.vec3(0.0, 1.0)).collect();
+            let volumes: Vec<f64> = (0..n_cells).map(|_| rng.range(1e-6, 1e-5)).collect();
+            let mesh = MeshView::new(&centres, &volumes).unwrap();
+            let u_cell: Vec<[f64; 3]> = (0..n_cells).map(|_| rng.vec3(-1.0, 1.0)).collect();
+            let alpha_cell: Vec<f64> = (0..n_cells).map(|_| rng.range(0.4, 1.0)).collect();
+            let dudt_cell: Vec<[f64; 3]> = (0..n_cells).map(|_| rng.vec3(-5.0, 5.0)).collect();
+            let n = rng.below(200) as usize;
+            let pos: Vec<[f64; 3]> = (0..n).map(|_| rng.vec3(0.0, 1.0)).collect();
+            let vel: Vec<[f64; 3]> = (0..n).map(|_| rng.vec3(-1.0, 1.0)).collect();
+            let radii: Vec<f64> = (0..n).map(|_| rng.range(0.5e-3, 5e-3)).collect();
+            let cells: Vec<i32> = (0..n)
+                .map(|_| rng.below(n_cells as u64 + 1) as i32 - 1)
+                .collect();
+            let p = ParticleView::new(&pos, &vel, &radii, &cells).unwrap();
+
+            let mut u = vec![[0.0; 3]; n];
+            let mut alpha = vec![0.0; n];
+            let mut dudt = vec![[0.0; 3]; n];
+            cell_value_vector(&cells, &u_cell, &mut u).unwrap();
+            cell_value_scalar(&cells, &alpha_cell, &mut alpha).unwrap();
+            cell_value_vector(&cells, &dudt_cell, &mut dudt).unwrap();
+            for (i, a) in alpha.iter_mut().enumerate() {
+                if cells[i] < 0 {
+                    *a = 1.0;
+                }
+            }
+            let grad_p = vec![[0.0; 3]; n];
+            let at = FluidAtParticles {
+                velocity: &u,
+                fluid_fraction: &alpha,
+                pressure_gradient: &grad_p,
+                fluid_acceleration: &dudt,
+            };
+            let fluid = FluidProperties::new(1000.0, 1e-6).unwrap();
+            let mut models = [
+                ForceModel::ErgunWenYuDrag(ErgunWenYu::default()),
+                ForceModel::VirtualMass(VirtualMass::default()),
+            ];
+            let (mut total, mut drag, mut k, mut fe) = (
+                vec![[0.0; 3]; n],
+                vec![[0.0; 3]; n],
+                vec![0.0; n],
+                vec![[0.0; 3]; n],
+            );
+            let mut out = ForceOutputs {
+                total: &mut total,
+                drag: &mut drag,
+                drag_coefficient: &mut k,
+                exchange_explicit: &mut fe,
+            };
+            compute_forces(&mut models, &fluid, &p, &at, 1e-4, &mut out).unwrap();
+
+            let mut ksl = vec![0.0; n_cells];
+            let mut us = vec![[0.0; 3]; n_cells];
+            let mut ex = vec![[0.0; 3]; n_cells];
+            exchange_fields(&p, &mesh, &k, &fe, &mut ksl, &mut us, &mut ex).unwrap();
+            let source = fluid_momentum_source(&mesh, &ksl, &us, &u_cell, &ex).unwrap();
+
+            let mut on_particles = Vector3::zeros();
+            let mut scale = 0.0_f64;
+            for i in 0..n {
+                let f = Vector3::from(drag[i]) + Vector3::from(fe[i]);
+                on_particles += f;
+                scale += f.norm();
+            }
+            let err = (Vector3::from(source) + on_particles).norm();
+            assert!(
+                err <= 1e-10 * scale.max(f64::MIN_POSITIVE),
+                "error {err} vs scale {scale}"
+            );
+        }
+    }
+}

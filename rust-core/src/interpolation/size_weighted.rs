@@ -1,0 +1,513 @@
+//! `sizeWeighted`: inverse-distance interpolation over the cell centres inside a particle
+//! (paper eq 16-17).
+
+use nalgebra::Vector3;
+
+use crate::error::{check_finite, check_finite3, check_len, CouplingError, Result};
+use crate::particles::{host_cell, ParticleView};
+
+/// A cell centre closer than this fraction of the particle radius counts as "on" the particle
+/// centre: the particle takes that cell's value (guards 1 / 0).
+pub const EXACT_HIT_FRACTION: f64 = 1e-12;
+
+/// Largest number of buckets per cell a [`CellCentreIndex`] may allocate.
+const MAX_BUCKETS_PER_CELL: usize = 64;
+
+/// Uniform-grid bucket index of the cell centres, built once per mesh.
+///
+/// The bounding box of the centres is cut into cubic buckets of edge `bucket_size` (m); each
+/// bucket lists its cells in increasing cell index, so every query visits the cells in a fixed
+/// order (deterministic sums).
+#[derive(Debug, Clone)]
+pub struct CellCentreIndex {
+    centres: Vec<[f64; 3]>,
+    origin: [f64; 3],
+    bucket_size: f64,
+    dims: [usize; 3],
+    starts: Vec<usize>,
+    cells: Vec<usize>,
+}
+
+impl CellCentreIndex {
+    /// Builds the index with a bucket edge close to the mean cell spacing,
+    /// (bounding-box volume / n_cells)^(1/3).
+    ///
+    /// # Errors
+    /// [`CouplingError::NonFinite`] for a non-finite centre.
+    pub fn new(cell_centres: &[[f64; 3]]) -> Result<Self> {
+        check_finite3("cell_centres", cell_centres)?;
+        let (lo, hi) = bounds(cell_centres);
+        let n = cell_centres.len().max(1);
+        let ext = [hi[0] - lo[0], hi[1] - lo[1], hi[2] - lo[2]];
+        let longest = ext[0].max(ext[1]).max(ext[2]);
+        let mut h = if longest > 0.0 {
+            let floor = longest * 1e-3;
+            (ext.iter().map(|e| e.max(floor)).product::<f64>() / n as f64).cbrt()
+        } else {
+            1.0
+        };
+        while bucket_count(ext, h) > 8 * n {
+            h *= 1.25;
+        }
+        Ok(Self::build(cell_centres, lo, ext, h))
+    }
+
+    /// Builds the index with a given bucket edge (m).
+    ///
+    /// # Errors
+    /// [`CouplingError::NonFinite`]; [`CouplingError::OutOfRange`] (`bucketSize`) unless
+    /// positive and large enough for at most 64 buckets per cell.
+    pub fn with_bucket_size(cell_centres: &[[f64; 3]], bucket_size: f64) -> Result<Self> {
+        check_finite3("cell_centres", cell_centres)?;
+        let (lo, hi) = bounds(cell_centres);
+        let ext = [hi[0] - lo[0], hi[1] - lo[1], hi[2] - lo[2]];
+        let limit = MAX_BUCKETS_PER_CELL * cell_centres.len().max(1);
+        if !(bucket_size.is_finite() && bucket_size > 0.0) || bucket_count(ext, bucket_size) > limit
+        {
+            return Err(CouplingError::OutOfRange {
+                key: "bucketSize",
+                value: bucket_size,
+                valid: "(0, inf) m, with at most 64 buckets per cell",
+            });
+        }
+        Ok(Self::build(cell_centres, lo, ext, bucket_size))
+    }
+
+    fn build(cell_centres: &[[f64; 3]], origin: [f64; 3], ext: [f64; 3], h: f64) -> Self {
+        let dims = ext.map(|e| dims_for(e, h));
+        let mut index = Self {
+            centres: cell_centres.to_vec(),
+            origin,
+            bucket_size: h,
+            dims,
+            starts: vec![0; dims[0] * dims[1] * dims[2] + 1],
+            cells: vec![0; cell_centres.len()],
+        };
+        for x in cell_centres {
+            let b = index.bucket_of(x);
+            index.starts[b + 1] += 1;
+        }
+        for b in 1..index.starts.len() {
+            index.starts[b] += index.starts[b - 1];
+        }
+        let mut fill = index.starts.clone();
+        for (c, x) in cell_centres.iter().enumerate() {
+            let b = index.bucket_of(x);
+            index.cells[fill[b]] = c;
+            fill[b] += 1;
+        }
+        index
+    }
+
+    /// Number of cells indexed.
+    #[must_use]
+    pub fn n_cells(&self) -> usize {
+        self.centres.len()
+    }
+
+    /// Bucket edge, m.
+    #[must_use]
+    pub fn bucket_size(&self) -> f64 {
+        self.bucket_size
+    }
+
+    fn axis_bucket(&self, axis: usize, x: f64) -> usize {
+        let t = ((x - self.origin[axis]) / self.bucket_size).floor();
+        let max = (self.dims[axis] - 1) as f64;
+        t.clamp(0.0, max) as usize
+    }
+
+    fn bucket_of(&self, x: &[f64; 3]) -> usize {
+        let [i, j, k] = [0, 1, 2].map(|a| self.axis_bucket(a, x[a]));
+        i + self.dims[0] * (j + self.dims[1] * k)
+    }
+
+    /// Calls `visit(cell, distance)` for every cell centre with |x - x_c| <= r, in bucket order
+    /// and increasing cell index within a bucket.
+    fn for_each_inside(&self, x: [f64; 3], r: f64, mut visit: impl FnMut(usize, f64)) {
+        let lo = [0, 1, 2].map(|a| self.axis_bucket(a, x[a] - r));
+        let hi = [0, 1, 2].map(|a| self.axis_bucket(a, x[a] + r));
+        let p = Vector3::from(x);
+        let r2 = r * r;
+        for k in lo[2]..=hi[2] {
+            for j in lo[1]..=hi[1] {
+                for i in lo[0]..=hi[0] {
+                    let b = i + self.dims[0] * (j + self.dims[1] * k);
+                    for &c in &self.cells[self.starts[b]..self.starts[b + 1]] {
+                        let d2 = (Vector3::from(self.centres[c]) - p).norm_squared();
+                        if d2 <= r2 {
+                            visit(c, d2.sqrt());
+                        }
+                    }
+                }
+            }
+        }
+    }
+}
+
+fn bounds(centres: &[[f64; 3]]) -> ([f64; 3], [f64; 3]) {
+    let mut lo = [f64::INFINITY; 3];
+    let mut hi = [f64::NEG_INFINITY; 3];
+    for x in centres {
+        for a in 0..3 {
+            lo[a] = lo[a].min(x[a]);
+            hi[a] = hi[a].max(x[a]);
+        }
+    }
+    if centres.is_empty() {
+        ([0.0; 3], [0.0; 3])
+    } else {
+        (lo, hi)
+    }
+}
+
+fn dims_for(extent: f64, h: f64) -> usize {
+    let d = (extent / h).floor() + 1.0;
+    if d < 1e9 {
+        d as usize
+    } else {
+        usize::MAX / 4
+    }
+}
+
+fn bucket_count(ext: [f64; 3], h: f64) -> usize {
+    ext.iter()
+        .map(|&e| dims_for(e, h))
+        .fold(1usize, |acc, d| acc.saturating_mul(d))
+}
+
+/// Size-weighted interpolation (paper eq 16-17).
+///
+/// For particle p of radius r_p (m) at x_p, the cells whose centres x_i lie inside the sphere
+/// (|x_p - x_i| <= r_p) get the weights
+///
+/// w_i = (1 / |x_p - x_i|) / sum_j (1 / |x_p - x_j|),   u(x_p) = sum_i w_i u_i.
+///
+/// If no centre lies inside (particle smaller than the cells), the host-cell value is used; a
+/// centre within 1e-12 r_p of x_p is taken as exactly hit and its value used alone (guarding
+/// 1 / 0). Particles not on this rank (`cell == -1`) get zero. Weights sum to one, so a constant
+/// field is reproduced; a linear field is reproduced where the inside centres are symmetric about
+/// x_p.
+#[derive(Debug, Clone, Copy, Default)]
+pub struct SizeWeighted;
+
+impl SizeWeighted {
+    /// Interpolates a vector cell field (one entry per indexed cell) to every particle.
+    ///
+    /// # Errors
+    /// [`CouplingError::LengthMismatch`], [`CouplingError::InvalidCell`],
+    /// [`CouplingError::NonFinite`]. `out` is untouched on error.
+    pub fn interpolate_vector(
+        particles: &ParticleView,
+        index: &CellCentreIndex,
+        field: &[[f64; 3]],
+        out: &mut [[f64; 3]],
+    ) -> Result<()> {
+        check_len("field", index.n_cells(), field.len())?;
+        check_finite3("field", field)?;
+        check_inputs(particles, index, out.len())?;
+        for (i, o) in out.iter_mut().enumerate() {
+            *o = interpolate(
+                particles,
+                index,
+                i,
+                |c| Vector3::from(field[c]),
+                Vector3::zeros(),
+            )
+            .into();
+        }
+        Ok(())
+    }
+
+    /// Interpolates a scalar cell field to every particle (as
+    /// [`SizeWeighted::interpolate_vector`]).
+    ///
+    /// # Errors
+    /// As [`SizeWeighted::interpolate_vector`].
+    pub fn interpolate_scalar(
+        particles: &ParticleView,
+        index: &CellCentreIndex,
+        field: &[f64],
+        out: &mut [f64],
+    ) -> Result<()> {
+        check_len("field", index.n_cells(), field.len())?;
+        check_finite("field", field)?;
+        check_inputs(particles, index, out.len())?;
+        for (i, o) in out.iter_mut().enumerate() {
+            *o = interpolate(particles, index, i, |c| field[c], 0.0);
+        }
+        Ok(())
+    }
+
+    /// Diagnostic: the (cell, weight) pairs used for a particle of `radius` (m) at `position`
+    /// (m), written into `out` (cleared first; its capacity is reused). Empty if no centre lies
+    /// inside (the caller's fallback is the host cell); a single `(cell, 1.0)` on an exact hit.
+    ///
+    /// # Errors
+    /// [`CouplingError::NonFinite`] / [`CouplingError::OutOfRange`] for a bad position or radius.
+    pub fn weights(
+        index: &CellCentreIndex,
+        position: [f64; 3],
+        radius: f64,
+        out: &mut Vec<(usize, f64)>,
+    ) -> Result<()> {
+        check_finite3("position", &[position])?;
+        if !(radius.is_finite() && radius > 0.0) {
+            return Err(CouplingError::OutOfRange {
+                key: "radius",
+                value: radius,
+                valid: "(0, inf) m",
+            });
+        }
+        out.clear();
+        let mut exact = None;
+        let mut sum = 0.0;
+        index.for_each_inside(position, radius, |c, d| {
+            if d <= EXACT_HIT_FRACTION * radius {
+                exact.get_or_insert(c);
+            } else if exact.is_none() {
+                out.push((c, 1.0 / d));
+                sum += 1.0 / d;
+            }
+        });
+        if let Some(c) = exact {
+            out.clear();
+            out.push((c, 1.0));
+        } else {
+            for (_, w) in out.iter_mut() {
+                *w /= sum;
+            }
+        }
+        Ok(())
+    }
+}
+
+fn check_inputs(particles: &ParticleView, index: &CellCentreIndex, n_out: usize) -> Result<()> {
+    particles.check_lengths()?;
+    check_len("out", particles.len(), n_out)?;
+    for i in 0..particles.len() {
+        host_cell(particles.cells, i, index.n_cells())?;
+    }
+    Ok(())
+}
+
+/// Eq 17 for particle `i` (inputs validated).
+fn interpolate<V>(
+    particles: &ParticleView,
+    index: &CellCentreIndex,
+    i: usize,
+    value: impl Fn(usize) -> V,
+    zero: V,
+) -> V
+where
+    V: Copy + std::ops::Add<Output = V> + std::ops::Mul<f64, Output = V>,
+{
+    let Ok(Some(host)) = host_cell(particles.cells, i, index.n_cells()) else {
+        return zero;
+    };
+    let r = particles.radii[i];
+    let mut exact = None;
+    let mut sum_w = 0.0;
+    let mut sum_wu = zero;
+    index.for_each_inside(particles.positions[i], r, |c, d| {
+        if d <= EXACT_HIT_FRACTION * r {
+            exact.get_or_insert(c);
+        } else {
+            let w = 1.0 / d;
+            sum_w += w;
+            sum_wu = sum_wu + value(c) * w;
+        }
+    });
+    match exact {
+        Some(c) => value(c),
+        None if sum_w > 0.0 => sum_wu * (1.0 / sum_w),
+        None => value(host),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::test_util::BoxMesh;
+    use crate::test_util::SplitMix64;
+
+    fn linear(x: &[f64; 3]) -> [f64; 3] {
+        [
+            1.0 + 2.0 * x[0] - 3.0 * x[1] + 0.5 * x[2],
+            -x[2],
+            4.0 * x[0] + x[1],
+        ]
+    }
+
+    fn one(pos: [f64; 3], r: f64, cell: i32) -> (Vec<[f64; 3]>, Vec<f64>, Vec<i32>) {
+        (vec![pos], vec![r], vec![cell])
+    }
+
+    fn interp(
+        index: &CellCentreIndex,
+        field: &[[f64; 3]],
+        pos: [f64; 3],
+        r: f64,
+        cell: i32,
+    ) -> [f64; 3] {
+        let (p, rr, c) = one(pos, r, cell);
+        let view = ParticleView::new(&p, &p, &rr, &c).unwrap();
+        let mut out = [[f64::NAN; 3]];
+        SizeWeighted::interpolate_vector(&view, index, field, &mut out).unwrap();
+        out[0]
+    }
+
+    fn close3(a: [f64; 3], b: [f64; 3], tol: f64) -> bool {
+        (0..3).all(|k| (a[k] - b[k]).abs() <= tol * (1.0 + b[k].abs()))
+    }
+
+    #[test]
+    fn weights_sum_to_one() {
+        let m = BoxMesh::new(8, 7, 6, 0.01);
+        let index = CellCentreIndex::new(&m.centres).unwrap();
+        let mut rng = SplitMix64::new(1);
+        let mut w = Vec::new();
+        let mut nonempty = 0;
+        for _ in 0..200 {
+            let x = [
+                rng.range(0.0, 0.08),
+                rng.range(0.0, 0.07),
+                rng.range(0.0, 0.06),
+            ];
+            SizeWeighted::weights(&index, x, rng.range(0.002, 0.02), &mut w).unwrap();
+            if !w.is_empty() {
+                nonempty += 1;
+                let s: f64 = w.iter().map(|(_, w)| w).sum();
+                assert!((s - 1.0).abs() < 1e-14);
+                assert!(w.iter().all(|&(_, w)| w > 0.0 && w <= 1.0));
+            }
+        }
+        assert!(nonempty > 100);
+    }
+
+    #[test]
+    fn linear_field_reproduced_at_symmetric_positions() {
+        let h = 0.01;
+        let m = BoxMesh::new(6, 6, 6, h);
+        let index = CellCentreIndex::new(&m.centres).unwrap();
+        let field: Vec<[f64; 3]> = m.centres.iter().map(linear).collect();
+        // Cell vertex: 8 centres at h sqrt(3) / 2, next ring at h sqrt(11) / 2.
+        let vertex = [3.0 * h, 3.0 * h, 3.0 * h];
+        let host = m.cell(3, 3, 3) as i32;
+        let mut w = Vec::new();
+        SizeWeighted::weights(&index, vertex, h, &mut w).unwrap();
+        assert_eq!(w.len(), 8);
+        assert!(close3(
+            interp(&index, &field, vertex, h, host),
+            linear(&vertex),
+            1e-14
+        ));
+        // Face centre: 2 centres at h / 2.
+        let face = [3.0 * h, 2.5 * h, 2.5 * h];
+        SizeWeighted::weights(&index, face, 0.6 * h, &mut w).unwrap();
+        assert_eq!(w.len(), 2);
+        assert!(close3(
+            interp(&index, &field, face, 0.6 * h, host),
+            linear(&face),
+            1e-14
+        ));
+        // Cell centre of a large particle: exact hit takes the cell's own value.
+        let centre = m.centres[m.cell(2, 2, 2)];
+        let cell = m.cell(2, 2, 2) as i32;
+        assert_eq!(
+            interp(&index, &field, centre, 1.5 * h, cell),
+            field[cell as usize]
+        );
+        SizeWeighted::weights(&index, centre, 1.5 * h, &mut w).unwrap();
+        assert_eq!(w, vec![(cell as usize, 1.0)]);
+    }
+
+    #[test]
+    fn small_particle_falls_back_to_host_cell_and_off_rank_is_zero() {
+        let h = 0.01;
+        let m = BoxMesh::new(4, 4, 4, h);
+        let index = CellCentreIndex::new(&m.centres).unwrap();
+        let field: Vec<[f64; 3]> = m.centres.iter().map(linear).collect();
+        let host = m.cell(1, 2, 3);
+        let x = [1.2 * h, 2.3 * h, 3.9 * h];
+        assert_eq!(interp(&index, &field, x, 0.1 * h, host as i32), field[host]);
+        assert_eq!(interp(&index, &field, x, 2.0 * h, -1), [0.0; 3]);
+        let (p, r, c) = one(x, 0.1 * h, 64);
+        let view = ParticleView::new(&p, &p, &r, &c).unwrap();
+        let mut out = [[0.0; 3]];
+        assert_eq!(
+            SizeWeighted::interpolate_vector(&view, &index, &field, &mut out),
+            Err(CouplingError::InvalidCell { index: 0, cell: 64 })
+        );
+        assert!(SizeWeighted::interpolate_vector(&view, &index, &field[1..], &mut out).is_err());
+    }
+
+    /// The bucket search finds exactly the centres a brute-force loop finds.
+    #[test]
+    fn matches_brute_force_on_scattered_centres() {
+        let mut rng = SplitMix64::new(42);
+        let centres: Vec<[f64; 3]> = (0..500)
+            .map(|_| {
+                [
+                    rng.range(0.0, 0.1),
+                    rng.range(0.0, 0.1),
+                    rng.range(0.0, 0.5),
+                ]
+            })
+            .collect();
+        let field: Vec<f64> = (0..500).map(|_| rng.range(-1.0, 1.0)).collect();
+        for index in [
+            CellCentreIndex::new(&centres).unwrap(),
+            CellCentreIndex::with_bucket_size(&centres, 0.008).unwrap(),
+            CellCentreIndex::with_bucket_size(&centres, 1.0).unwrap(),
+        ] {
+            let n = 300;
+            let pos: Vec<[f64; 3]> = (0..n)
+                .map(|_| {
+                    [
+                        rng.range(-0.01, 0.11),
+                        rng.range(-0.01, 0.11),
+                        rng.range(0.0, 0.5),
+                    ]
+                })
+                .collect();
+            let radii: Vec<f64> = (0..n).map(|_| rng.range(0.002, 0.03)).collect();
+            let cells: Vec<i32> = (0..n).map(|_| rng.below(500) as i32).collect();
+            let view = ParticleView::new(&pos, &pos, &radii, &cells).unwrap();
+            let mut out = vec![0.0; n];
+            SizeWeighted::interpolate_scalar(&view, &index, &field, &mut out).unwrap();
+            for i in 0..n {
+                let (mut sw, mut swu) = (0.0, 0.0);
+                for (c, x) in centres.iter().enumerate() {
+                    let d = (Vector3::from(*x) - Vector3::from(pos[i])).norm();
+                    if d <= radii[i] {
+                        sw += 1.0 / d;
+                        swu += field[c] / d;
+                    }
+                }
+                let expect = if sw > 0.0 {
+                    swu / sw
+                } else {
+                    field[cells[i] as usize]
+                };
+                assert!((out[i] - expect).abs() < 1e-13, "particle {i}");
+            }
+        }
+    }
+
+    #[test]
+    fn index_handles_degenerate_layouts_and_rejects_bad_buckets() {
+        let line: Vec<[f64; 3]> = (0..10).map(|i| [i as f64, 0.0, 0.0]).collect();
+        let index = CellCentreIndex::new(&line).unwrap();
+        let mut w = Vec::new();
+        SizeWeighted::weights(&index, [4.5, 0.0, 0.0], 0.6, &mut w).unwrap();
+        assert_eq!(w.iter().map(|&(c, _)| c).collect::<Vec<_>>(), vec![4, 5]);
+        let point = [[1.0, 2.0, 3.0]];
+        assert_eq!(CellCentreIndex::new(&point).unwrap().n_cells(), 1);
+        assert_eq!(CellCentreIndex::new(&[]).unwrap().n_cells(), 0);
+        assert!(CellCentreIndex::with_bucket_size(&line, 0.0).is_err());
+        assert!(CellCentreIndex::with_bucket_size(&line, 1e-6).is_err());
+        assert!(CellCentreIndex::new(&[[f64::NAN, 0.0, 0.0]]).is_err());
+        assert!(SizeWeighted::weights(&index, [0.0; 3], -1.0, &mut w).is_err());
+    }
+}

@@ -1,0 +1,107 @@
+//! Pieces shared by the voidage models: PCM accumulation and bounding by `alphaMin`.
+
+use crate::error::{check_len, Result};
+use crate::particles::ParticleView;
+
+/// What a voidage model did on this rank in one call.
+///
+/// Volume bookkeeping is exact: `sum_c (1 - alpha_f,c) V_c + clipped_volume == particle_volume`
+/// (to round-off), so no solid volume is lost silently.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct VoidageReport {
+    /// Total volume of the particles located on this rank (`cell != -1`), m^3.
+    pub particle_volume: f64,
+    /// Solid volume removed by bounding alpha_f to `[alphaMin, 1]`, m^3: solid that did not fit
+    /// under `alphaMin`, minus round-off-sized undershoots below zero solid fraction.
+    pub clipped_volume: f64,
+    /// Number of cells whose fluid fraction was raised to `alphaMin`.
+    pub clipped_cells: usize,
+    /// Largest cell solid fraction 1 - alpha_f before bounding (may exceed 1 with PCM).
+    pub max_solid_fraction: f64,
+    /// Number of particles located on this rank.
+    pub located: usize,
+}
+
+/// Writes the PCM solid fraction of every cell (sum of V_p of the particles hosted / V_c) into
+/// `solid` and returns `(located particle volume m^3, located count)`.
+///
+/// All host cells are checked before anything is written.
+pub(crate) fn pcm_solid_fraction(
+    particles: &ParticleView,
+    cell_volumes: &[f64],
+    solid: &mut [f64],
+) -> Result<(f64, usize)> {
+    particles.check_lengths()?;
+    let n_cells = cell_volumes.len();
+    check_len("fluid_fraction", n_cells, solid.len())?;
+    for i in 0..particles.len() {
+        particles.host_cell(i, n_cells)?;
+    }
+    solid.fill(0.0);
+    let mut volume = 0.0;
+    let mut located = 0;
+    for i in 0..particles.len() {
+        if let Ok(Some(c)) = particles.host_cell(i, n_cells) {
+            let vp = particles.volume(i);
+            solid[c] += vp;
+            volume += vp;
+            located += 1;
+        }
+    }
+    for (s, v) in solid.iter_mut().zip(cell_volumes) {
+        *s /= v;
+    }
+    Ok((volume, located))
+}
+
+/// Bounded fluid fraction of one cell and the solid volume removed.
+fn bound_one(solid: f64, cell_volume: f64, alpha_min: f64) -> (f64, f64) {
+    let alpha = 1.0 - solid;
+    if alpha < alpha_min {
+        (alpha_min, (solid - (1.0 - alpha_min)) * cell_volume)
+    } else if solid < 0.0 {
+        (1.0, solid * cell_volume)
+    } else {
+        (alpha, 0.0)
+    }
+}
+
+/// Bounds in place: `field` holds solid fractions 1 - alpha_f on entry and fluid fractions
+/// bounded to `[alpha_min, 1]` on exit. Returns `(clipped volume m^3, clipped cells, max solid
+/// fraction before bounding)`.
+pub(crate) fn bound_in_place(
+    field: &mut [f64],
+    cell_volumes: &[f64],
+    alpha_min: f64,
+) -> (f64, usize, f64) {
+    let mut clipped_volume = 0.0;
+    let mut clipped_cells = 0;
+    let mut max_solid = 0.0_f64;
+    for (x, &v) in field.iter_mut().zip(cell_volumes) {
+        let s = *x;
+        let (a, clipped) = bound_one(s, v, alpha_min);
+        max_solid = max_solid.max(s);
+        if s > 1.0 - alpha_min {
+            clipped_cells += 1;
+        }
+        clipped_volume += clipped;
+        *x = a;
+    }
+    (clipped_volume, clipped_cells, max_solid)
+}
+
+/// Fluid fraction of each particle's host cell, 1 for particles not on this rank.
+pub(crate) fn particle_fluid_fractions(
+    particles: &ParticleView,
+    fluid_fraction: &[f64],
+    out: &mut [f64],
+) -> Result<()> {
+    check_len("particle_fluid_fraction", particles.len(), out.len())?;
+    for (i, o) in out.iter_mut().enumerate() {
+        *o = match particles.host_cell(i, fluid_fraction.len())? {
+            Some(c) => fluid_fraction[c],
+            None => 1.0,
+        };
+    }
+    Ok(())
+}

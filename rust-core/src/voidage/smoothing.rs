@@ -1,0 +1,489 @@
+//! Finite-volume pseudo-time diffusion of a cell field on the internal faces of a mesh
+//! (the operator behind paper eq 13-15), shared by [`DiffusionVoidage`](super::DiffusionVoidage)
+//! and by callers that smooth exchange fields with it.
+
+use crate::error::{check_finite, check_len, CouplingError, Result};
+use crate::mesh::check_positive;
+
+/// Fraction of the explicit stability limit used per sub-step.
+pub const STABILITY_SAFETY: f64 = 0.9;
+
+/// Largest number of explicit sub-steps one smoothing call may take.
+pub const MAX_SUBSTEPS: usize = 10_000;
+
+/// Face connectivity and geometry of this rank's mesh, for diffusion models.
+///
+/// Only internal faces are listed; boundary faces (walls, inlets, processor patches) carry no
+/// flux, so the diffusion conserves the volume integral of the field on this rank exactly.
+#[derive(Debug, Clone, Copy)]
+pub struct MeshTopology<'a> {
+    /// Owner cell of each internal face.
+    pub owner: &'a [i32],
+    /// Neighbour cell of each internal face.
+    pub neighbour: &'a [i32],
+    /// |S_f| / |d_PN| of each internal face, m (face area over owner-neighbour centre distance).
+    pub face_coefficient: &'a [f64],
+    /// Cell volumes V_c, m^3.
+    pub cell_volumes: &'a [f64],
+    /// Cell size h_c = V_c^(1/3), m.
+    pub cell_size: &'a [f64],
+}
+
+impl<'a> MeshTopology<'a> {
+    /// Validates and wraps the topology slices.
+    ///
+    /// # Errors
+    /// [`CouplingError::LengthMismatch`], [`CouplingError::InvalidFace`] (owner/neighbour outside
+    /// the mesh or equal), [`CouplingError::NonFinite`] / [`CouplingError::InvalidValue`] for
+    /// face coefficients `< 0`, volumes or sizes `<= 0`.
+    pub fn new(
+        owner: &'a [i32],
+        neighbour: &'a [i32],
+        face_coefficient: &'a [f64],
+        cell_volumes: &'a [f64],
+        cell_size: &'a [f64],
+    ) -> Result<Self> {
+        let topology = Self {
+            owner,
+            neighbour,
+            face_coefficient,
+            cell_volumes,
+            cell_size,
+        };
+        topology.validate()?;
+        Ok(topology)
+    }
+
+    /// Number of cells.
+    #[must_use]
+    pub fn n_cells(&self) -> usize {
+        self.cell_volumes.len()
+    }
+
+    /// Number of internal faces.
+    #[must_use]
+    pub fn n_faces(&self) -> usize {
+        self.owner.len()
+    }
+
+    /// Full check (O(faces + cells)); also run by every compute call so that a topology built
+    /// field-by-field cannot index out of bounds.
+    pub(crate) fn validate(&self) -> Result<()> {
+        let n_faces = self.owner.len();
+        let n_cells = self.cell_volumes.len();
+        check_len("neighbour", n_faces, self.neighbour.len())?;
+        check_len("face_coefficient", n_faces, self.face_coefficient.len())?;
+        check_len("cell_size", n_cells, self.cell_size.len())?;
+        check_positive("cell_volumes", self.cell_volumes)?;
+        check_positive("cell_size", self.cell_size)?;
+        check_finite("face_coefficient", self.face_coefficient)?;
+        if let Some(index) = self.face_coefficient.iter().position(|&c| c < 0.0) {
+            return Err(CouplingError::InvalidValue {
+                what: "face_coefficient",
+                index,
+                value: self.face_coefficient[index],
+                valid: "[0, inf) m",
+            });
+        }
+        for face in 0..n_faces {
+            let (o, n) = (self.owner[face], self.neighbour[face]);
+            let inside = |c: i32| usize::try_from(c).is_ok_and(|c| c < n_cells);
+            if !inside(o) || !inside(n) || o == n {
+                return Err(CouplingError::InvalidFace {
+                    face,
+                    owner: i64::from(o),
+                    neighbour: i64::from(n),
+                    n_cells,
+                });
+            }
+        }
+        Ok(())
+    }
+
+    /// Owner and neighbour of face `f` as indices (valid after [`MeshTopology::validate`]).
+    #[inline]
+    fn cells_of(&self, f: usize) -> (usize, usize) {
+        (self.owner[f] as usize, self.neighbour[f] as usize)
+    }
+}
+
+/// The diffusion operator and how it is applied.
+///
+/// Symbols: a the diffused field (a per-volume quantity, e.g. the solid fraction 1 - alpha_f),
+/// Gamma the dimensionless diffusivity per cell, tau the pseudo-time (m^2).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum DiffusionForm {
+    /// `paper`: d a / d tau = laplacian(Gamma a), as printed in eq 13. With a jump in Gamma it
+    /// drives Gamma a towards uniform, so a piles up where Gamma is small (steady state
+    /// a_1 / a_2 = Gamma_2 / Gamma_1 across the jump). Face flux c_f (Gamma_N a_N - Gamma_P a_P).
+    Paper,
+    /// `conservative`: d a / d tau = div(Gamma grad a), with the harmonic mean of Gamma on each
+    /// face; a uniform field stays uniform whatever Gamma is. Face flux c_f Gamma_f (a_N - a_P).
+    Conservative,
+    /// `perClass`: the particles are grouped into size classes by diameter and each coarse class
+    /// is diffused separately with the `conservative` operator, its own Gamma region and its own
+    /// bandwidth b = bandwidth * d_class; classes below the size-ratio threshold stay PCM; the
+    /// class fields are then summed. Where an operator is needed outside the voidage model
+    /// (smoothing other fields) this form uses `conservative`.
+    PerClass,
+}
+
+impl DiffusionForm {
+    /// Dictionary names, in the order of the variants.
+    pub const VALID_NAMES: &'static [&'static str] = &["paper", "conservative", "perClass"];
+
+    /// Parses the `diffusionForm` keyword.
+    ///
+    /// # Errors
+    /// [`CouplingError::UnknownModel`] (family `diffusionForm`) with the valid names.
+    pub fn from_name(name: &str) -> Result<Self> {
+        match name {
+            "paper" => Ok(Self::Paper),
+            "conservative" => Ok(Self::Conservative),
+            "perClass" => Ok(Self::PerClass),
+            _ => Err(CouplingError::unknown_model(
+                "diffusionForm",
+                name,
+                Self::VALID_NAMES,
+            )),
+        }
+    }
+
+    /// Dictionary name.
+    #[must_use]
+    pub fn name(self) -> &'static str {
+        match self {
+            Self::Paper => Self::VALID_NAMES[0],
+            Self::Conservative => Self::VALID_NAMES[1],
+            Self::PerClass => Self::VALID_NAMES[2],
+        }
+    }
+}
+
+/// Reusable scratch memory of [`smooth_field`]; create once, pass to every call. It grows when the
+/// mesh size changes and is reused otherwise.
+#[derive(Debug, Clone, Default)]
+pub struct DiffusionScratch {
+    rate: Vec<f64>,
+    conductance: Vec<f64>,
+    diagonal: Vec<f64>,
+}
+
+impl DiffusionScratch {
+    /// Empty scratch.
+    #[must_use]
+    pub fn new() -> Self {
+        Self::default()
+    }
+
+    fn size_for(&mut self, n_cells: usize, n_faces: usize) {
+        if self.rate.len() != n_cells {
+            self.rate.resize(n_cells, 0.0);
+            self.diagonal.resize(n_cells, 0.0);
+        }
+        if self.conductance.len() != n_faces {
+            self.conductance.resize(n_faces, 0.0);
+        }
+    }
+}
+
+/// Diffuses the per-volume cell field `field` over pseudo-time `tau` (m^2) in place:
+///
+/// V_c d a_c / d tau = sum_f F_f,  F_f = c_f (Gamma_N a_N - Gamma_P a_P) (`Paper`) or
+/// c_f Gamma_f (a_N - a_P) (`Conservative`, `PerClass`), Gamma_f = 2 Gamma_P Gamma_N /
+/// (Gamma_P + Gamma_N),
+///
+/// over the internal faces only (zero flux on boundary faces), so sum_c V_c a_c is conserved to
+/// round-off. The continuous solution for Gamma = 1 is the convolution with the heat kernel
+/// (4 pi tau)^(-3/2) exp(-r^2 / (4 tau)) (eq 14), of standard deviation sqrt(2 tau) per direction.
+///
+/// **Time integration.** Explicit Euler with n = max(`min_steps`, ceil(tau / dtau_max)) equal
+/// sub-steps, dtau_max = 0.9 min_c V_c / D_c, D_c = Gamma_c sum_f c_f (`Paper`) or
+/// sum_f c_f Gamma_f (`Conservative`). Under that limit every coefficient of the update is
+/// non-negative: the field stays non-negative and the scheme is stable in the volume-weighted
+/// 1-norm. Explicit was chosen over implicit because it needs no linear solver or matrix storage,
+/// is exactly conservative, keeps positivity, and for the intended bandwidths (b of a few cells)
+/// needs only tens of sweeps; on a uniform grid the discrete variance grows exactly as 2 tau.
+///
+/// `gamma` has one positive entry per cell. Returns the number of sub-steps taken (0 if
+/// `tau == 0` or the mesh has no faces).
+///
+/// # Errors
+/// [`CouplingError::LengthMismatch`], [`CouplingError::NonFinite`], [`CouplingError::InvalidValue`]
+/// (gamma `<= 0`), [`CouplingError::OutOfRange`] (`tau` < 0, `min_steps` = 0), the topology's own
+/// errors, or [`CouplingError::TooManySubsteps`] above [`MAX_SUBSTEPS`]. `field` is untouched on
+/// error.
+pub fn smooth_field(
+    topology: &MeshTopology,
+    gamma: &[f64],
+    form: DiffusionForm,
+    tau: f64,
+    min_steps: usize,
+    field: &mut [f64],
+    scratch: &mut DiffusionScratch,
+) -> Result<usize> {
+    topology.validate()?;
+    let n_cells = topology.n_cells();
+    check_len("gamma", n_cells, gamma.len())?;
+    check_len("field", n_cells, field.len())?;
+    check_positive("gamma", gamma)?;
+    check_finite("field", field)?;
+    if !(tau.is_finite() && tau >= 0.0) {
+        return Err(CouplingError::OutOfRange {
+            key: "tau",
+            value: tau,
+            valid: "[0, inf) m2",
+        });
+    }
+    if min_steps == 0 {
+        return Err(CouplingError::OutOfRange {
+            key: "diffusionSteps",
+            value: 0.0,
+            valid: "[1, inf)",
+        });
+    }
+    diffuse(topology, gamma, form, tau, min_steps, field, scratch)
+}
+
+/// [`smooth_field`] without the input checks (the caller has validated everything).
+pub(crate) fn diffuse(
+    topology: &MeshTopology,
+    gamma: &[f64],
+    form: DiffusionForm,
+    tau: f64,
+    min_steps: usize,
+    field: &mut [f64],
+    scratch: &mut DiffusionScratch,
+) -> Result<usize> {
+    let n_cells = topology.n_cells();
+    let n_faces = topology.n_faces();
+    if tau == 0.0 || n_faces == 0 {
+        return Ok(0);
+    }
+    scratch.size_for(n_cells, n_faces);
+    let paper = form == DiffusionForm::Paper;
+
+    // Face conductances and the per-cell diagonal of the explicit update.
+    scratch.diagonal.fill(0.0);
+    for f in 0..n_faces {
+        let (p, n) = topology.cells_of(f);
+        let c = topology.face_coefficient[f];
+        if paper {
+            scratch.conductance[f] = c;
+            scratch.diagonal[p] += c * gamma[p];
+            scratch.diagonal[n] += c * gamma[n];
+        } else {
+            let g = 2.0 * gamma[p] * gamma[n] / (gamma[p] + gamma[n]);
+            scratch.conductance[f] = c * g;
+            scratch.diagonal[p] += c * g;
+            scratch.diagonal[n] += c * g;
+        }
+    }
+    let mut dtau_max = f64::INFINITY;
+    for (&d, &v) in scratch.diagonal.iter().zip(topology.cell_volumes) {
+        if d > 0.0 {
+            dtau_max = dtau_max.min(STABILITY_SAFETY * v / d);
+        }
+    }
+    if !dtau_max.is_finite() {
+        return Ok(0); // all faces have zero coefficient
+    }
+    let needed = (tau / dtau_max).ceil();
+    if needed > MAX_SUBSTEPS as f64 {
+        return Err(CouplingError::TooManySubsteps {
+            needed: needed.min(usize::MAX as f64) as usize,
+            limit: MAX_SUBSTEPS,
+        });
+    }
+    let steps = min_steps.max(needed as usize);
+    if steps > MAX_SUBSTEPS {
+        return Err(CouplingError::TooManySubsteps {
+            needed: steps,
+            limit: MAX_SUBSTEPS,
+        });
+    }
+    let dtau = tau / steps as f64;
+
+    for _ in 0..steps {
+        scratch.rate.fill(0.0);
+        for f in 0..n_faces {
+            let (p, n) = topology.cells_of(f);
+            let k = scratch.conductance[f];
+            let flux = if paper {
+                k * (gamma[n] * field[n] - gamma[p] * field[p])
+            } else {
+                k * (field[n] - field[p])
+            };
+            scratch.rate[p] += flux;
+            scratch.rate[n] -= flux;
+        }
+        for ((a, &r), &v) in field
+            .iter_mut()
+            .zip(&scratch.rate)
+            .zip(topology.cell_volumes)
+        {
+            *a += dtau * r / v;
+        }
+    }
+    Ok(steps)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::test_util::BoxMesh;
+
+    fn total(field: &[f64], volumes: &[f64]) -> f64 {
+        field.iter().zip(volumes).map(|(a, v)| a * v).sum()
+    }
+
+    #[test]
+    fn topology_rejects_bad_faces() {
+        let v = [1.0; 2];
+        assert!(MeshTopology::new(&[0], &[1], &[1.0], &v, &v).is_ok());
+        assert!(matches!(
+            MeshTopology::new(&[0], &[2], &[1.0], &v, &v),
+            Err(CouplingError::InvalidFace { face: 0, .. })
+        ));
+        assert!(matches!(
+            MeshTopology::new(&[1], &[1], &[1.0], &v, &v),
+            Err(CouplingError::InvalidFace { .. })
+        ));
+        assert!(matches!(
+            MeshTopology::new(&[0], &[1], &[-1.0], &v, &v),
+            Err(CouplingError::InvalidValue { .. })
+        ));
+        assert!(matches!(
+            MeshTopology::new(&[0], &[1], &[1.0], &v, &[1.0]),
+            Err(CouplingError::LengthMismatch { .. })
+        ));
+    }
+
+    #[test]
+    fn form_names_round_trip() {
+        for &name in DiffusionForm::VALID_NAMES {
+            assert_eq!(DiffusionForm::from_name(name).unwrap().name(), name);
+        }
+        let e = DiffusionForm::from_name("implicit").unwrap_err();
+        assert_eq!(
+            e.to_string(),
+            "unknown diffusionForm model 'implicit': valid diffusionForm models are: \
+             conservative, paper, perClass"
+        );
+    }
+
+    /// On a uniform 1D grid the discrete variance grows exactly by 2 tau (heat kernel, eq 14).
+    #[test]
+    fn variance_grows_as_two_tau() {
+        let m = BoxMesh::new(61, 1, 1, 1.0);
+        let topo = m.topology();
+        let gamma = vec![1.0; 61];
+        let mut scratch = DiffusionScratch::new();
+        for form in [DiffusionForm::Paper, DiffusionForm::Conservative] {
+            let mut a = vec![0.0; 61];
+            a[30] = 1.0;
+            let tau = 3.0;
+            let steps = smooth_field(&topo, &gamma, form, tau, 1, &mut a, &mut scratch).unwrap();
+            // dtau_max = 0.9 * 1 / 2 = 0.45 -> 7 sub-steps; the support grows 1 cell per step.
+            assert_eq!(steps, 7);
+            assert_eq!(a[30 - 8], 0.0);
+            let mass: f64 = a.iter().sum();
+            let var: f64 = a
+                .iter()
+                .enumerate()
+                .map(|(i, x)| x * (i as f64 - 30.0).powi(2))
+                .sum::<f64>()
+                / mass;
+            assert!((mass - 1.0).abs() < 1e-14);
+            assert!((var - 2.0 * tau).abs() < 1e-12, "variance {var}");
+            assert!(a.iter().all(|&x| x >= 0.0));
+        }
+    }
+
+    #[test]
+    fn uniform_field_stays_uniform() {
+        let m = BoxMesh::new(6, 5, 4, 0.01);
+        let topo = m.topology();
+        let mut scratch = DiffusionScratch::new();
+        let n = m.volumes.len();
+        let uniform = vec![1.0; n];
+        let jump: Vec<f64> = (0..n).map(|c| if c % 6 < 3 { 1.0 } else { 1e-3 }).collect();
+        let tau = 4e-4;
+        for (gamma, form, stays) in [
+            (&uniform, DiffusionForm::Paper, true),
+            (&uniform, DiffusionForm::Conservative, true),
+            (&jump, DiffusionForm::Conservative, true),
+            (&jump, DiffusionForm::Paper, false),
+        ] {
+            let mut a = vec![0.3; n];
+            smooth_field(&topo, gamma, form, tau, 1, &mut a, &mut scratch).unwrap();
+            let max_dev = a.iter().map(|x| (x - 0.3).abs()).fold(0.0, f64::max);
+            assert_eq!(max_dev < 1e-14, stays, "{form:?}: deviation {max_dev}");
+            assert!((total(&a, &m.volumes) - 0.3 * total(&uniform, &m.volumes)).abs() < 1e-18);
+        }
+    }
+
+    /// Two equal cells across a Gamma jump (1 | 0.001): the printed form piles the field up in
+    /// the low-Gamma cell (steady a_2 / a_1 = 1000), the conservative form evens it out (a_2 = a_1).
+    #[test]
+    fn paper_and_conservative_differ_at_gamma_jump() {
+        let v = [1.0; 2];
+        let topo = MeshTopology::new(&[0], &[1], &[1.0], &v, &v).unwrap();
+        let gamma = [1.0, 1e-3];
+        let mut scratch = DiffusionScratch::new();
+
+        // Paper: relaxation rate (Gamma_1 + Gamma_2) c / V = 1.001; tau = 50 -> e^-50.
+        let mut a = [1.0, 0.0];
+        smooth_field(
+            &topo,
+            &gamma,
+            DiffusionForm::Paper,
+            50.0,
+            1,
+            &mut a,
+            &mut scratch,
+        )
+        .unwrap();
+        assert!(
+            (a[1] / a[0] - 1000.0).abs() < 1e-9 * 1000.0,
+            "ratio {}",
+            a[1] / a[0]
+        );
+        assert!((a[0] + a[1] - 1.0).abs() < 1e-14);
+
+        // Conservative: rate 2 Gamma_f c / V with Gamma_f = 2e-3 / 1.001; tau = 12500 -> e^-50.
+        // 200 sub-steps: each damps the difference by 1 - 62.5 * 4e-3 = 0.75.
+        let mut b = [1.0, 0.0];
+        smooth_field(
+            &topo,
+            &gamma,
+            DiffusionForm::Conservative,
+            12_500.0,
+            200,
+            &mut b,
+            &mut scratch,
+        )
+        .unwrap();
+        assert!((b[1] / b[0] - 1.0).abs() < 1e-9, "ratio {}", b[1] / b[0]);
+        assert!((b[0] + b[1] - 1.0).abs() < 1e-14);
+    }
+
+    #[test]
+    fn rejects_bad_arguments_and_stiff_requests() {
+        let m = BoxMesh::new(3, 1, 1, 1.0);
+        let topo = m.topology();
+        let g = [1.0; 3];
+        let mut s = DiffusionScratch::new();
+        let mut a = [1.0, 0.0, 0.0];
+        let form = DiffusionForm::Conservative;
+        assert!(smooth_field(&topo, &g, form, -1.0, 1, &mut a, &mut s).is_err());
+        assert!(smooth_field(&topo, &g, form, 1.0, 0, &mut a, &mut s).is_err());
+        assert!(smooth_field(&topo, &[1.0, 0.0, 1.0], form, 1.0, 1, &mut a, &mut s).is_err());
+        assert!(matches!(
+            smooth_field(&topo, &g, form, 1e6, 1, &mut a, &mut s),
+            Err(CouplingError::TooManySubsteps { .. })
+        ));
+        assert_eq!(a, [1.0, 0.0, 0.0]);
+        assert_eq!(smooth_field(&topo, &g, form, 0.0, 1, &mut a, &mut s), Ok(0));
+    }
+}
