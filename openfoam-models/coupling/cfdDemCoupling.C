@@ -98,7 +98,7 @@ Foam::cfdDemCoupling::cfdDemCoupling
         mkDir(dir);
         csv_.reset(new OFstream(dir/"coupling.csv"));
         csv_()
-            << "time,nParticles,nLost,alphaMin,alphaMax,solidVolume,clippedVolume,clippedCells,"
+            << "time,nParticles,nLost,alphaMin,alphaMax,solidVolume,fieldSolidVolume,clippedVolume,clippedCells,"
             << "maxSolidFractionUnclipped,dragX,dragY,dragZ,forceX,forceY,forceZ,"
             << "fluidMomentumX,fluidMomentumY,fluidMomentumZ,momentumBalanceError,"
             << "wallDEM,wallLocate,wallVoidage,wallForces" << nl;
@@ -269,8 +269,11 @@ void Foam::cfdDemCoupling::evolve
 
 void Foam::cfdDemCoupling::writeRow()
 {
-    const scalar alphaLo = gMin(mesh_.lookupObject<volScalarField>("voidfraction").primitiveField());
-    const scalar alphaHi = gMax(mesh_.lookupObject<volScalarField>("voidfraction").primitiveField());
+    const scalarField& alpha = mesh_.lookupObject<volScalarField>("voidfraction").primitiveField();
+    const scalar alphaLo = gMin(alpha);
+    const scalar alphaHi = gMax(alpha);
+    // Solid volume held by the voidage field: with the clipped volume it must equal the particle volume.
+    const scalar fieldSolidVolume = gSum((1 - alpha)*mesh_.V().field());
     if (!csv_.valid()) return;
 
     const vector exchanged(forceTotals_.exchanged[0], forceTotals_.exchanged[1], forceTotals_.exchanged[2]);
@@ -281,7 +284,7 @@ void Foam::cfdDemCoupling::writeRow()
     OFstream& os = csv_();
     os  << mesh_.time().value() << ',' << nParticles_ << ',' << nLost_ << ','
         << alphaLo << ',' << alphaHi << ','
-        << voidTotals_.particle_volume << ',' << voidTotals_.clipped_volume << ','
+        << voidTotals_.particle_volume << ',' << fieldSolidVolume << ',' << voidTotals_.clipped_volume << ','
         << voidTotals_.clipped_cells << ',' << voidTotals_.max_solid_fraction << ','
         << forceTotals_.drag[0] << ',' << forceTotals_.drag[1] << ',' << forceTotals_.drag[2] << ','
         << forceTotals_.total[0] << ',' << forceTotals_.total[1] << ',' << forceTotals_.total[2] << ','

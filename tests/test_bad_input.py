@@ -1,0 +1,108 @@
+"""Bad input is refused before the run starts, with a message that names the file, the keyword,
+the bad value and the valid choices, and nothing is written into the case's time folders."""
+import re
+import subprocess
+from pathlib import Path
+
+import pytest
+
+from conftest import SOLVER, run, coupling_rows
+
+
+def edit(path, pattern, replacement):
+    text = Path(path).read_text()
+    new, count = re.subn(pattern, replacement, text, flags=re.MULTILINE)
+    assert count == 1, f"pattern {pattern!r} not found once in {path}"
+    Path(path).write_text(new)
+
+
+def set_end_time(cfd, end_time):
+    edit(cfd / "system" / "runControl", r"^endTime\s+[^;]+;", f"endTime {end_time};")
+
+
+def refused(case):
+    """Runs the solver expecting a refusal; returns its output."""
+    cfd = case / "CFD"
+    before = sorted(p.name for p in cfd.iterdir())
+    code, out = run([str(SOLVER)], cwd=cfd, check=False, timeout=300)
+    assert code != 0, f"the solver accepted bad input:\n{out[-3000:]}"
+    after = sorted(p.name for p in cfd.iterdir() if p.name != "log.liggghts")
+    new = [name for name in after if name not in before]
+    assert not [n for n in new if re.fullmatch(r"[0-9.e+-]+", n)], f"time folders written: {new}"
+    assert "FOAM FATAL" in out, out[-3000:]
+    return out
+
+
+COUPLING = "constant/couplingProperties"
+
+
+@pytest.mark.parametrize(
+    "keyword,pattern,replacement,expected",
+    [
+        ("voidFractionModel", r"^voidFractionModel\s+\w+;", "voidFractionModel centroid;",
+         [r"Unknown voidFractionModel 'centroid'", r"centre"]),
+        ("interpolationModel", r"^interpolationModel\s+\w+;", "interpolationModel nearest;",
+         [r"Unknown interpolationModel 'nearest'", r"cellValue"]),
+        ("forceModels", r"^forceModels\s+\([^)]*\);", "forceModels (ErgunWenYuDrag gidaspow);",
+         [r"Unknown forceModels 'gidaspow'", r"ErgunWenYuDrag", r"pressureGradient", r"Archimedes"]),
+        ("alphaMin", r"alphaMin\s+[^;]+;", "alphaMin 1.5;",
+         [r"alphaMin", r"1\.5", r"\(0, 1\)", r"centreProps"]),
+        ("alphaMin missing", r"alphaMin\s+[^;]+;", "",
+         [r"alphaMin", r"centreProps"]),
+        ("switchFraction", r"switchFraction\s+[^;]+;", "switchFraction -0.2;",
+         [r"switch", r"-0\.2", r"ErgunWenYuDragProps"]),
+        ("couplingInterval", r"^couplingInterval\s+\d+;", "couplingInterval 0;",
+         [r"couplingInterval", r"\b0\b", r">= 1"]),
+        ("voidfractionRate", r"^(forceModels\s+\([^)]*\);)", r"\1\nvoidfractionRate fast;",
+         [r"Unknown voidfractionRate 'fast'", r"solidFlux", r"timeDerivative"]),
+    ],
+)
+def test_bad_coupling_keyword_is_refused(bed_copy, keyword, pattern, replacement, expected):
+    edit(bed_copy / "CFD" / COUPLING, pattern, replacement)
+    out = refused(bed_copy)
+    assert "couplingProperties" in out, out[-3000:]
+    for text in expected:
+        assert re.search(text, out), f"{keyword}: {text!r} not in the message:\n{out[-3000:]}"
+
+
+def test_mismatched_dem_and_cfd_time_steps_are_refused(bed_copy):
+    # DEM dt 1e-5 s x 7 != CFD deltaT 1e-4 s
+    edit(bed_copy / "CFD" / COUPLING, r"^couplingInterval\s+\d+;", "couplingInterval 7;")
+    out = refused(bed_copy)
+    assert "is not couplingInterval 7" in out, out[-3000:]
+    assert re.search(r"Set couplingInterval to 10\b", out), out[-3000:]
+
+
+def test_missing_dem_script_is_refused(bed_copy):
+    edit(bed_copy / "CFD" / COUPLING, r'^demScript\s+"[^"]*";', 'demScript "../DEM/in.nothing";')
+    out = refused(bed_copy)
+    assert "in.nothing" in out and "demScript" in out, out[-3000:]
+
+
+def test_zero_particles_run_without_crash(bed_copy):
+    """A DEM side with no particles at all: the solver runs, counts zero, writes no NaN."""
+    script = bed_copy / "DEM" / "in.liggghts_run"
+    # delete_atoms needs an initialised run: set it up once, then empty the domain (an empty
+    # domain needs atom sorting off in LIGGGHTS 3.8.0: "bin size = 0").
+    script.write_text(script.read_text() + "\nrun 0\ndelete_atoms group all\natom_modify sort 0 0.0\n")
+    set_end_time(bed_copy / "CFD", 0.005)
+    run([str(SOLVER)], cwd=bed_copy / "CFD", timeout=300)
+    rows = coupling_rows(bed_copy / "CFD")
+    assert len(rows) == 50
+    assert all(r["nParticles"] == 0 and r["nLost"] == 0 for r in rows)
+    assert all(r["alphaMin"] == 1.0 for r in rows)
+
+
+def test_particles_outside_the_mesh_are_counted_not_lost(bed_copy):
+    """Shift the CFD mesh up by 5 mm: the bottom particles are outside it. The run goes on,
+    the DEM keeps every particle, and the coupling log reports them as lost to the CFD."""
+    cfd = bed_copy / "CFD"
+    run(["transformPoints", "-translate", "(0 0 0.005)"], cwd=cfd)
+    set_end_time(cfd, 0.005)
+    code, out = run([str(SOLVER)], cwd=cfd, timeout=300)
+    rows = coupling_rows(cfd)
+    n0 = rows[0]["nParticles"]
+    assert n0 > 1000
+    assert all(r["nParticles"] == n0 for r in rows), "particle count changed"
+    assert all(0 < r["nLost"] < n0 for r in rows), "particles below the mesh not reported"
+    assert re.search(r"lost [1-9]\d*", out), "the progress line does not show lost particles"
