@@ -89,6 +89,11 @@ Foam::cfdDemCoupling::cfdDemCoupling
             << "Set couplingInterval to " << cfdStep/demStep
             << " or change one of the two time steps." << exit(FatalIOError);
     }
+    if (dict_.found("diagnostics"))
+    {
+        diagnostics_.reset(new couplingDiagnostics(mesh, dict_.subDict("diagnostics"), rho.value()));
+    }
+
     Info<< "Coupling: " << couplingInterval_ << " DEM steps of " << demStep
         << " s per CFD step of " << cfdStep << " s" << nl << endl;
 
@@ -259,6 +264,11 @@ void Foam::cfdDemCoupling::evolve
     label clippedCells = label(voidTotals_.clipped_cells);
     reduce(clippedCells, sumOp<label>());
     voidTotals_.clipped_cells = size_t(clippedCells);
+
+    if (diagnostics_.valid())
+    {
+        diagnostics_->update(slots, rust::Slice<const double>(dem_.force(), size_t(3*nSlots)), voidfraction);
+    }
 
     dem_.push();
     times_.forces = seconds(clock) - times_.dem - times_.locate - times_.voidage;

@@ -15,6 +15,7 @@ Description
         interpolationModel| cellValue                          | yes      |
         forceModels       | list of force models               | yes      |
         voidfractionRate  | solidFlux, timeDerivative or none  | no       | solidFlux
+        diagnostics       | see couplingDiagnostics            | no       | off
     \endtable
 
     voidfractionRate sets the d(alpha_f)/dt source of the pressure
@@ -47,6 +48,7 @@ SourceFiles
 #include "voidFractionModel.H"
 #include "interpolationModel.H"
 #include "forceModel.H"
+#include "couplingDiagnostics.H"
 
 namespace Foam
 {
@@ -94,6 +96,9 @@ private:
     stageTimes times_;
 
     autoPtr<OFstream> csv_;
+
+    //- The paper's diagnostics, when couplingProperties has a diagnostics dictionary
+    autoPtr<couplingDiagnostics> diagnostics_;
 
     void resize(label nSlots);
     void locate(const particleSlots& slots);

@@ -1,6 +1,13 @@
 //! Post-processing numbers of the paper (eq 21-23).
 //!
-//! One file: the three functions are a few lines each and belong together.
+//! The three formulas are here; the per-class partial sums of a coupling step are in
+//! `class_statistics` and the axial profiles in `axial_profile`.
+
+mod axial_profile;
+mod class_statistics;
+
+pub use axial_profile::{AxialBins, CELL_COLUMNS};
+pub use class_statistics::{ClassStatistics, ClassSums};
 
 use nalgebra::Vector3;
 

@@ -1,0 +1,201 @@
+#include "couplingDiagnostics.H"
+#include "modelSelection.H"
+#include "gravityMeshObject.H"
+#include "Pstream.H"
+#include "ops.H"
+
+namespace
+{
+    // Values per class from the bridge: count, |f_pf|, |f_c|, buoyant weight, axial velocity,
+    // front, rear.
+    constexpr int nClassValues = 7;
+
+    rust::Box<coupling::Diagnostics> makeDiagnostics
+    (
+        const Foam::fvMesh& mesh,
+        const Foam::dictionary& dict,
+        Foam::scalar rho
+    )
+    {
+        using namespace Foam;
+        const scalarList diameters(dict.get<scalarList>("classDiameters"));
+        const scalar particleDensity = dict.get<scalar>("particleDensity");
+        const scalar binWidth = dict.get<scalar>("profileBinWidth");
+        const scalar axisRadius = dict.get<scalar>("axisRadius");
+        const vector axisPoint(dict.getOrDefault<vector>("axisPoint", Zero));
+        const vector g = meshObjects::gravity::New(mesh.time()).value();
+        const vector axis = -g/max(mag(g), VSMALL);
+        const scalarField along(mesh.points() & axis);
+        const scalar start = gMin(along);
+        const scalar end = gMax(along);
+        return checkedSetup(dict, [&]
+        {
+            return coupling::new_diagnostics
+            (
+                rust::Slice<const double>(diameters.cdata(), size_t(diameters.size())),
+                particleDensity, rho, {g.x(), g.y(), g.z()},
+                {axisPoint.x(), axisPoint.y(), axisPoint.z()}, start, end, binWidth, axisRadius
+            );
+        });
+    }
+
+    template<class Op>
+    void combine(Foam::scalarList& values, const Op& op)
+    {
+        if (Foam::Pstream::parRun())
+        {
+            Foam::Pstream::listCombineGather(values, op);
+            Foam::Pstream::listCombineScatter(values);
+        }
+    }
+}
+
+
+Foam::couplingDiagnostics::couplingDiagnostics
+(
+    const fvMesh& mesh,
+    const dictionary& dict,
+    scalar fluidDensity
+)
+:
+    mesh_(mesh),
+    dict_(dict),
+    diagnostics_(makeDiagnostics(mesh, dict, fluidDensity)),
+    profileTimes_(dict.getOrDefault<scalarList>("profileTimes", scalarList())),
+    classSums_(nClassValues*diagnostics_->n_classes(), Zero),
+    profileSums_(diagnostics_->n_bins()*(4 + diagnostics_->n_classes()), Zero)
+{
+    // Profiles already behind the start time (a restarted run) were written before.
+    while (nextProfile_ < profileTimes_.size() && profileTimes_[nextProfile_] < mesh.time().value())
+    {
+        ++nextProfile_;
+    }
+    if (Pstream::master())
+    {
+        const fileName dir(mesh.time().globalPath()/"postProcessing"/"cfdDemCoupling");
+        mkDir(dir/"profiles");
+        csv_.reset(new OFstream(dir/"diagnostics.csv"));
+        OFstream& os = csv_();
+        os.precision(10);
+        os  << "time";
+        const label n = label(diagnostics_->n_classes());
+        for (label k = 0; k <= n; ++k)
+        {
+            const word tag(k < n ? Foam::name(k) : word("all"));
+            for (const char* column : {"n", "sigmaPf", "sigmaCol", "wAxial", "front", "rear"})
+            {
+                os  << ',' << column << '_' << tag;
+            }
+        }
+        os  << nl;
+    }
+}
+
+
+void Foam::couplingDiagnostics::update
+(
+    const particleSlots& slots,
+    rust::Slice<const double> fluidForce,
+    const volScalarField& voidfraction
+)
+{
+    checkedStep("diagnostics", [&]
+    {
+        diagnostics_->accumulate_classes
+        (
+            slots.positionSlice(), slots.velocitySlice(), slots.radiusSlice(), slots.cellSlice(),
+            fluidForce, mesh_.time().deltaTValue(), flatMutable(classSums_)
+        );
+    });
+
+    // Sums over the ranks: front is a maximum, rear a minimum, the rest add up.
+    const label n = label(diagnostics_->n_classes());
+    scalarList sums(classSums_), fronts(n), rears(n);
+    for (label k = 0; k < n; ++k)
+    {
+        fronts[k] = classSums_[nClassValues*k + 5];
+        rears[k] = classSums_[nClassValues*k + 6];
+    }
+    combine(sums, plusEqOp<scalar>());
+    combine(fronts, maxEqOp<scalar>());
+    combine(rears, minEqOp<scalar>());
+
+    if (csv_.valid())
+    {
+        OFstream& os = csv_();
+        os  << mesh_.time().value();
+        scalarList all(nClassValues, Zero);
+        all[5] = -GREAT;
+        all[6] = GREAT;
+        auto row = [&os](scalar count, scalar fpf, scalar fc, scalar weight, scalar w, scalar front, scalar rear)
+        {
+            const bool any = count > 0;
+            os  << ',' << count << ',' << (any ? fpf/weight : 0) << ',' << (any ? fc/weight : 0)
+                << ',' << (any ? w/count : 0) << ',' << (any ? front : 0) << ',' << (any ? rear : 0);
+        };
+        for (label k = 0; k < n; ++k)
+        {
+            const scalar* s = &sums[nClassValues*k];
+            row(s[0], s[1], s[2], s[3], s[4], fronts[k], rears[k]);
+            for (int j = 0; j < 5; ++j) all[j] += s[j];
+            if (s[0] > 0)
+            {
+                all[5] = max(all[5], fronts[k]);
+                all[6] = min(all[6], rears[k]);
+            }
+        }
+        row(all[0], all[1], all[2], all[3], all[4], all[5], all[6]);
+        os  << nl;
+        os.flush();
+    }
+
+    const scalar t = mesh_.time().value();
+    if (nextProfile_ < profileTimes_.size() && t >= profileTimes_[nextProfile_] - 0.5*mesh_.time().deltaTValue())
+    {
+        writeProfile(slots, voidfraction);
+        ++nextProfile_;
+    }
+}
+
+
+void Foam::couplingDiagnostics::writeProfile
+(
+    const particleSlots& slots,
+    const volScalarField& voidfraction
+)
+{
+    checkedStep("axial profile", [&]
+    {
+        diagnostics_->accumulate_profile
+        (
+            flat(mesh_.C().primitiveField()), flat(mesh_.V().field()),
+            flat(voidfraction.primitiveField()), slots.positionSlice(), slots.radiusSlice(),
+            slots.cellSlice(), flatMutable(profileSums_)
+        );
+    });
+    scalarList sums(profileSums_);
+    combine(sums, plusEqOp<scalar>());
+    if (!Pstream::master()) return;
+
+    const label n = label(diagnostics_->n_classes());
+    const label columns = 4 + n;
+    const fileName file
+    (
+        mesh_.time().globalPath()/"postProcessing"/"cfdDemCoupling"/"profiles"
+       /(mesh_.time().timeName() + ".csv")
+    );
+    OFstream os(file);
+    os.precision(8);
+    os  << "z,solidFractionAxis,solidFractionSection";
+    for (label k = 0; k < n; ++k) os << ",solidFraction_" << k;
+    os  << nl;
+    for (label b = 0; b < label(diagnostics_->n_bins()); ++b)
+    {
+        const scalar* s = &sums[columns*b];
+        if (s[0] <= 0) continue;
+        os  << diagnostics_->bin_centre(size_t(b)) << ',' << (s[2] > 0 ? s[3]/s[2] : 0) << ','
+            << s[1]/s[0];
+        for (label k = 0; k < n; ++k) os << ',' << s[4 + k]/s[0];
+        os  << nl;
+    }
+}
