@@ -40,11 +40,18 @@ def allrun(tutorial, run_dir, *args):
     return json.loads((Path(run_dir) / "results" / "summary.json").read_text())
 
 
-def coupling_rows(case_cfd):
-    """The solver's per-step coupling log as a list of dicts of floats."""
-    lines = (Path(case_cfd) / "postProcessing" / "cfdDemCoupling" / "coupling.csv").read_text().split("\n")
+def csv_rows(path):
+    lines = Path(path).read_text().split("\n")
     header = lines[0].split(",")
     return [dict(zip(header, map(float, line.split(",")))) for line in lines[1:] if line.strip()]
+
+
+def coupling_rows(case_cfd, name="coupling.csv"):
+    """The solver's per-step log (coupling.csv or diagnostics.csv) of every start time, in time
+    order, as a list of dicts of floats."""
+    folder = Path(case_cfd) / "postProcessing" / "cfdDemCoupling"
+    starts = sorted((p for p in folder.iterdir() if (p / name).is_file()), key=lambda p: float(p.name))
+    return [row for start in starts for row in csv_rows(start / name)]
 
 
 @pytest.fixture(scope="session")

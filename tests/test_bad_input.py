@@ -88,7 +88,7 @@ def test_zero_particles_run_without_crash(bed_copy):
     set_end_time(bed_copy / "CFD", 0.005)
     run([str(SOLVER)], cwd=bed_copy / "CFD", timeout=300)
     rows = coupling_rows(bed_copy / "CFD")
-    assert len(rows) == 50
+    assert len(rows) == 51
     assert all(r["nParticles"] == 0 and r["nLost"] == 0 for r in rows)
     assert all(r["alphaMin"] == 1.0 for r in rows)
 

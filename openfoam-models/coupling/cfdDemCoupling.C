@@ -40,6 +40,32 @@ namespace
         return int(index);
     }
 
+    Foam::fileName restartName(const Foam::Time& runTime)
+    {
+        return "../DEM/restart/liggghts.restart." + runTime.timeName();
+    }
+
+    // A run continued from a written time reads the DEM restart of that time.
+    Foam::List<Foam::Pair<Foam::string>> demVariables(const Foam::Time& runTime)
+    {
+        using namespace Foam;
+        List<Pair<string>> vars;
+        if (runTime.value() > 0)
+        {
+            const fileName restart(restartName(runTime));
+            if (!isFile(restart))
+            {
+                FatalErrorInFunction
+                    << "Starting at time " << runTime.timeName() << " needs the DEM restart "
+                    << restart << " written with that time folder; it is missing."
+                    << exit(FatalError);
+            }
+            Info<< "Continuing the DEM from " << restart << endl;
+            vars.append(Pair<string>("restartFile", restart));
+        }
+        return vars;
+    }
+
     Foam::scalar seconds(const Foam::clockTime& clock)
     {
         return clock.elapsedTime();
@@ -76,7 +102,7 @@ Foam::cfdDemCoupling::cfdDemCoupling
     ),
     forceModels_(forceModel::NewList(dict_, mesh, *forces_)),
     needs_(forces_->needs()),
-    dem_(readScript(dict_))
+    dem_(readScript(dict_), demVariables(mesh.time()))
 {
     const scalar cfdStep = mesh.time().deltaTValue();
     const scalar demStep = dem_.demTimeStep();
@@ -99,7 +125,11 @@ Foam::cfdDemCoupling::cfdDemCoupling
 
     if (Pstream::master())
     {
-        const fileName dir(mesh.time().globalPath()/"postProcessing"/"cfdDemCoupling");
+        // One folder per start time, like the function objects: a continued run adds a file.
+        const fileName dir
+        (
+            mesh.time().globalPath()/"postProcessing"/"cfdDemCoupling"/mesh.time().timeName()
+        );
         mkDir(dir);
         csv_.reset(new OFstream(dir/"coupling.csv"));
         csv_()
@@ -177,13 +207,17 @@ void Foam::cfdDemCoupling::evolve
     const surfaceScalarField& phi,
     volVectorField& Us,
     volScalarField& Ksl,
-    volVectorField& explicitSource
+    volVectorField& explicitSource,
+    bool advanceDem
 )
 {
     clockTime clock;
 
     // 1. DEM: advance with the forces of the previous step.
-    dem_.run(couplingInterval_);
+    if (advanceDem)
+    {
+        dem_.run(couplingInterval_);
+    }
     const label nSlots = dem_.pull();
     times_.dem = seconds(clock);
 
@@ -333,5 +367,5 @@ void Foam::cfdDemCoupling::writeRestart()
     // Written at the CFD write times, so that the two restart together.
     const fileName dir("../DEM/restart");
     if (Pstream::master()) mkDir(dir);
-    dem_.command("write_restart " + std::string(dir/("liggghts.restart." + mesh_.time().timeName())));
+    dem_.command("write_restart " + std::string(restartName(mesh_.time())));
 }

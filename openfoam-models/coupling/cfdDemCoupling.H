@@ -26,9 +26,15 @@ Description
     equation instead, d(alpha_f)/dt = div(alpha_s Us), which is smooth;
     none drops the term (a fixed bed).
 
+    A run started from a later time than 0 (startFrom latestTime) hands
+    LIGGGHTS the restart written at that time: the DEM script gets the
+    variable restartFile (-var restartFile ../DEM/restart/liggghts.restart.<time>),
+    so it should read 'variable restartFile index <first bed>' and
+    'read_restart ${restartFile}'.
+
     The CFD time step must equal couplingInterval DEM time steps; the run
     is refused before its first step otherwise. Each step appends a row to
-    postProcessing/cfdDemCoupling/coupling.csv.
+    postProcessing/cfdDemCoupling/<startTime>/coupling.csv.
 
 SourceFiles
     cfdDemCoupling.C
@@ -113,7 +119,9 @@ public:
         const dimensionedScalar& nu
     );
 
-    //- Advance the DEM one CFD step and update the coupling fields
+    //- Advance the DEM one CFD step (unless advanceDem is false: the
+    //  first call, before the time loop, only computes the forces of the
+    //  start state) and update the coupling fields
     void evolve
     (
         volScalarField& voidfraction,
@@ -122,7 +130,8 @@ public:
         const surfaceScalarField& phi,
         volVectorField& Us,
         volScalarField& Ksl,
-        volVectorField& explicitSource
+        volVectorField& explicitSource,
+        bool advanceDem = true
     );
 
     //- d(alpha_f)/dt for the pressure equation [1/s] (voidfractionRate)

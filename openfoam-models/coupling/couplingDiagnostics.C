@@ -74,7 +74,8 @@ Foam::couplingDiagnostics::couplingDiagnostics
     {
         const fileName dir(mesh.time().globalPath()/"postProcessing"/"cfdDemCoupling");
         mkDir(dir/"profiles");
-        csv_.reset(new OFstream(dir/"diagnostics.csv"));
+        mkDir(dir/mesh.time().timeName());
+        csv_.reset(new OFstream(dir/mesh.time().timeName()/"diagnostics.csv"));
         OFstream& os = csv_();
         os.precision(10);
         os  << "time";

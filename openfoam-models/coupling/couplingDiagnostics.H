@@ -6,7 +6,7 @@ Description
     The paper's diagnostics (eq 21-23) per particle size class, computed in
     Rust each coupling step and written by the master rank:
 
-    - postProcessing/cfdDemCoupling/diagnostics.csv, one row per step:
+    - postProcessing/cfdDemCoupling/<startTime>/diagnostics.csv, one row per step:
       time, then per class k and for all particles: n_k, sigmaPf_k (mean
       |fluid force less hydrostatic buoyancy| / mean buoyant weight),
       sigmaCol_k (mean |contact force| / mean buoyant weight; 0 at the

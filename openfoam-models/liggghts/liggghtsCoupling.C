@@ -52,7 +52,11 @@ struct Foam::liggghtsCoupling::implementation
 };
 
 
-Foam::liggghtsCoupling::liggghtsCoupling(const fileName& script)
+Foam::liggghtsCoupling::liggghtsCoupling
+(
+    const fileName& script,
+    const List<Pair<string>>& variables
+)
 :
     impl_(new implementation)
 {
@@ -68,6 +72,10 @@ Foam::liggghtsCoupling::liggghtsCoupling(const fileName& script)
     // "-screen none" crashes 3.8.0 (insert/pack writes to the screen): keep it on stdout but
     // quiet the echo; the log goes to log.liggghts.
     std::vector<std::string> args{"liggghts", "-log", "log.liggghts", "-echo", "none"};
+    for (const Pair<string>& v : variables)
+    {
+        args.insert(args.end(), {"-var", v.first(), v.second()});
+    }
     std::vector<char*> argv;
     for (auto& a : args) argv.push_back(&a[0]);
     lammps_open(static_cast<int>(argv.size()), argv.data(), impl_->comm, &impl_->lmp);

@@ -25,6 +25,9 @@ SourceFiles
 #include "fileName.H"
 #include "scalar.H"
 #include "label.H"
+#include "List.H"
+#include "Pair.H"
+#include "string.H"
 #include <memory>
 
 namespace Foam
@@ -39,8 +42,14 @@ public:
 
     //- Start LIGGGHTS on a duplicate of MPI_COMM_WORLD and read the script
     //  (relative to the current working directory). Starts MPI if the
-    //  serial OpenFOAM run did not.
-    explicit liggghtsCoupling(const fileName& script);
+    //  serial OpenFOAM run did not. Each (name, value) pair becomes a
+    //  command-line variable (-var name value), which the script's own
+    //  'variable name index ...' line does not override.
+    liggghtsCoupling
+    (
+        const fileName& script,
+        const List<Pair<string>>& variables
+    );
 
     ~liggghtsCoupling();
 

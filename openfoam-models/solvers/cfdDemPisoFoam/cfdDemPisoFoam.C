@@ -40,6 +40,9 @@ int main(int argc, char *argv[])
     #include "createFields.H"
 
     cfdDemCoupling coupling(mesh, rho, nu);
+    // Forces of the start state, so that the first DEM steps feel the fluid (and a continued run
+    // starts from the same forces as the uninterrupted one).
+    coupling.evolve(voidfraction, U, p, phi, Us, Ksl, explicitSource, false);
 
     const scalar startTime = runTime.value();
     const scalar endTime = runTime.endTime().value();
