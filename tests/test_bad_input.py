@@ -88,7 +88,7 @@ def test_zero_particles_run_without_crash(bed_copy):
     set_end_time(bed_copy / "CFD", 0.005)
     run([str(SOLVER)], cwd=bed_copy / "CFD", timeout=300)
     rows = coupling_rows(bed_copy / "CFD")
-    assert len(rows) == 51
+    assert len(rows) == 50
     assert all(r["nParticles"] == 0 and r["nLost"] == 0 for r in rows)
     assert all(r["alphaMin"] == 1.0 for r in rows)
 
@@ -106,3 +106,31 @@ def test_particles_outside_the_mesh_are_counted_not_lost(bed_copy):
     assert all(r["nParticles"] == n0 for r in rows), "particle count changed"
     assert all(0 < r["nLost"] < n0 for r in rows), "particles below the mesh not reported"
     assert re.search(r"lost [1-9]\d*", out), "the progress line does not show lost particles"
+
+
+def test_case_check_reports_and_writes_nothing(bed_copy):
+    cfd = bed_copy / "CFD"
+    before = sorted(p.name for p in cfd.rglob("*"))
+    _, out = run([str(SOLVER), "-checkCase"], cwd=cfd, timeout=300)
+    assert re.search(r"mesh: 768 cells", out), out[-3000:]
+    assert re.search(r"d = 0\.002 m: \d{4} particles, d/dx = 0\.5\d+, voidage centre", out), out[-3000:]
+    assert "Rayleigh times" in out and "memory estimate" in out
+    # d/dx 0.57 is past what PCM supports: the warning names the better models.
+    assert re.search(r"beyond what voidFractionModel centre supports .*use divided or diffusion", out)
+    assert "no time step run" in out
+    after = sorted(p.name for p in cfd.rglob("*") if p.name != "log.liggghts")
+    assert after == before, f"-checkCase wrote {set(after) - set(before)}"
+
+
+def test_voidfraction_must_be_fixed_where_fluid_enters(bed_copy):
+    field = bed_copy / "CFD" / "0" / "voidfraction"
+    edit(field, r"(inlet\s*\{\s*type\s+)fixedValue;", r"\1zeroGradient;")
+    out = refused(bed_copy)
+    assert re.search(r"Fluid enters through patch inlet but voidfraction there is zeroGradient", out), out[-3000:]
+
+
+def test_all_particles_outside_the_mesh_is_refused(bed_copy):
+    cfd = bed_copy / "CFD"
+    run(["transformPoints", "-translate", "(0 0 1)"], cwd=cfd)
+    out = refused(bed_copy)
+    assert re.search(r"None of the \d+ particles lies inside the CFD mesh", out), out[-3000:]

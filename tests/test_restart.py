@@ -61,7 +61,7 @@ def test_continued_run_matches_the_uninterrupted_one(runs):
     a = {r["time"]: r for r in coupling_rows(whole)}
     b = {r["time"]: r for r in coupling_rows(split)}
     first = {r["time"]: r for r in csv_rows(split / "postProcessing" / "cfdDemCoupling" / "0" / "coupling.csv")}
-    assert a[0.04]["nParticles"] == b[0.04]["nParticles"] == a[0.0]["nParticles"]
+    assert a[0.04]["nParticles"] == b[0.04]["nParticles"] == a[0.0001]["nParticles"]
     # Before the restart the two runs are the same computation, to the last digit.
     assert a[0.02]["dragZ"] == first[0.02]["dragZ"]
     # After it they differ by the ASCII write precision of the fields (8 digits) and the

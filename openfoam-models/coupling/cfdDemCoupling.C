@@ -4,6 +4,7 @@
 #include "clockTime.H"
 #include "Pstream.H"
 #include "ops.H"
+#include "logFile.H"
 
 namespace
 {
@@ -102,7 +103,8 @@ Foam::cfdDemCoupling::cfdDemCoupling
     ),
     forceModels_(forceModel::NewList(dict_, mesh, *forces_)),
     needs_(forces_->needs()),
-    dem_(readScript(dict_), demVariables(mesh.time()))
+    dem_(readScript(dict_), demVariables(mesh.time())),
+    startTimeName_(mesh.time().timeName())
 {
     const scalar cfdStep = mesh.time().deltaTValue();
     const scalar demStep = dem_.demTimeStep();
@@ -123,22 +125,18 @@ Foam::cfdDemCoupling::cfdDemCoupling
     Info<< "Coupling: " << couplingInterval_ << " DEM steps of " << demStep
         << " s per CFD step of " << cfdStep << " s" << nl << endl;
 
-    if (Pstream::master())
-    {
-        // One folder per start time, like the function objects: a continued run adds a file.
-        const fileName dir
-        (
-            mesh.time().globalPath()/"postProcessing"/"cfdDemCoupling"/mesh.time().timeName()
-        );
-        mkDir(dir);
-        csv_.reset(new OFstream(dir/"coupling.csv"));
-        csv_()
-            << "time,nParticles,nLost,alphaMin,alphaMax,solidVolume,fieldSolidVolume,clippedVolume,clippedCells,"
-            << "maxSolidFractionUnclipped,dragX,dragY,dragZ,forceX,forceY,forceZ,"
-            << "fluidMomentumX,fluidMomentumY,fluidMomentumZ,momentumBalanceError,"
-            << "wallDEM,wallLocate,wallVoidage,wallForces" << nl;
-        csv_().precision(12);
-    }
+}
+
+
+Foam::particleSlots Foam::cfdDemCoupling::slots() const
+{
+    particleSlots slots;
+    slots.n = cells_.size();
+    slots.positions = dem_.positions();
+    slots.velocities = dem_.velocities();
+    slots.radii = dem_.radii();
+    slots.cells = cells_.cdata();
+    return slots;
 }
 
 
@@ -223,12 +221,7 @@ void Foam::cfdDemCoupling::evolve
 
     // 2. Locate.
     resize(nSlots);
-    particleSlots slots;
-    slots.n = nSlots;
-    slots.positions = dem_.positions();
-    slots.velocities = dem_.velocities();
-    slots.radii = dem_.radii();
-    slots.cells = cells_.cdata();
+    const particleSlots slots(this->slots());
     locate(slots);
     if (nLost_ > 0)
     {
@@ -301,13 +294,21 @@ void Foam::cfdDemCoupling::evolve
 
     if (diagnostics_.valid())
     {
-        diagnostics_->update(slots, rust::Slice<const double>(dem_.force(), size_t(3*nSlots)), voidfraction);
+        diagnostics_->update
+        (
+            slots, rust::Slice<const double>(dem_.force(), size_t(3*nSlots)), voidfraction,
+            advanceDem
+        );
     }
 
     dem_.push();
     times_.forces = seconds(clock) - times_.dem - times_.locate - times_.voidage;
 
-    writeRow();
+    // The start state's forces are not a step of the run: nothing to log.
+    if (advanceDem)
+    {
+        writeRow();
+    }
 }
 
 
@@ -318,7 +319,17 @@ void Foam::cfdDemCoupling::writeRow()
     const scalar alphaHi = gMax(alpha);
     // Solid volume held by the voidage field: with the clipped volume it must equal the particle volume.
     const scalar fieldSolidVolume = gSum((1 - alpha)*mesh_.V().field());
-    if (!csv_.valid()) return;
+    if (!Pstream::master()) return;
+    if (!csv_.valid())
+    {
+        // Opened at the first step, so that a -checkCase run writes nothing.
+        csv_ = newLogFile(mesh_.time(), startTimeName_, "coupling");
+        csv_()
+            << "time,nParticles,nLost,alphaMin,alphaMax,solidVolume,fieldSolidVolume,clippedVolume,clippedCells,"
+            << "maxSolidFractionUnclipped,dragX,dragY,dragZ,forceX,forceY,forceZ,"
+            << "fluidMomentumX,fluidMomentumY,fluidMomentumZ,momentumBalanceError,"
+            << "wallDEM,wallLocate,wallVoidage,wallForces" << nl;
+    }
 
     const vector exchanged(forceTotals_.exchanged[0], forceTotals_.exchanged[1], forceTotals_.exchanged[2]);
     // The fluid receives minus what the particles receive.

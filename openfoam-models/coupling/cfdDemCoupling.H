@@ -102,6 +102,7 @@ private:
     stageTimes times_;
 
     autoPtr<OFstream> csv_;
+    const word startTimeName_;
 
     //- The paper's diagnostics, when couplingProperties has a diagnostics dictionary
     autoPtr<couplingDiagnostics> diagnostics_;
@@ -145,6 +146,13 @@ public:
     void writeRestart();
 
     label nParticles() const { return nParticles_; }
+    label couplingInterval() const { return couplingInterval_; }
+    const dictionary& dict() const { return dict_; }
+    const liggghtsCoupling& dem() const { return dem_; }
+    const voidFractionModel& voidage() const { return *voidage_; }
+
+    //- The particle slots of the last step (host cells on this rank)
+    particleSlots slots() const;
     label nLost() const { return nLostTotal_; }
     const stageTimes& times() const { return times_; }
 };

@@ -3,6 +3,7 @@
 #include "gravityMeshObject.H"
 #include "Pstream.H"
 #include "ops.H"
+#include "logFile.H"
 
 namespace
 {
@@ -63,33 +64,32 @@ Foam::couplingDiagnostics::couplingDiagnostics
     diagnostics_(makeDiagnostics(mesh, dict, fluidDensity)),
     profileTimes_(dict.getOrDefault<scalarList>("profileTimes", scalarList())),
     classSums_(nClassValues*diagnostics_->n_classes(), Zero),
-    profileSums_(diagnostics_->n_bins()*(4 + diagnostics_->n_classes()), Zero)
+    profileSums_(diagnostics_->n_bins()*(4 + diagnostics_->n_classes()), Zero),
+    startTimeName_(mesh.time().timeName())
 {
     // Profiles already behind the start time (a restarted run) were written before.
     while (nextProfile_ < profileTimes_.size() && profileTimes_[nextProfile_] < mesh.time().value())
     {
         ++nextProfile_;
     }
-    if (Pstream::master())
+}
+
+
+void Foam::couplingDiagnostics::openLog()
+{
+    csv_ = newLogFile(mesh_.time(), startTimeName_, "diagnostics");
+    OFstream& os = csv_();
+    os  << "time";
+    const label n = label(diagnostics_->n_classes());
+    for (label k = 0; k <= n; ++k)
     {
-        const fileName dir(mesh.time().globalPath()/"postProcessing"/"cfdDemCoupling");
-        mkDir(dir/"profiles");
-        mkDir(dir/mesh.time().timeName());
-        csv_.reset(new OFstream(dir/mesh.time().timeName()/"diagnostics.csv"));
-        OFstream& os = csv_();
-        os.precision(10);
-        os  << "time";
-        const label n = label(diagnostics_->n_classes());
-        for (label k = 0; k <= n; ++k)
+        const word tag(k < n ? Foam::name(k) : word("all"));
+        for (const char* column : {"n", "sigmaPf", "sigmaCol", "wAxial", "front", "rear"})
         {
-            const word tag(k < n ? Foam::name(k) : word("all"));
-            for (const char* column : {"n", "sigmaPf", "sigmaCol", "wAxial", "front", "rear"})
-            {
-                os  << ',' << column << '_' << tag;
-            }
+            os  << ',' << column << '_' << tag;
         }
-        os  << nl;
     }
+    os  << nl;
 }
 
 
@@ -97,7 +97,8 @@ void Foam::couplingDiagnostics::update
 (
     const particleSlots& slots,
     rust::Slice<const double> fluidForce,
-    const volScalarField& voidfraction
+    const volScalarField& voidfraction,
+    bool log
 )
 {
     checkedStep("diagnostics", [&]
@@ -121,6 +122,11 @@ void Foam::couplingDiagnostics::update
     combine(fronts, maxEqOp<scalar>());
     combine(rears, minEqOp<scalar>());
 
+    if (!log) return;
+    if (Pstream::master() && !csv_.valid())
+    {
+        openLog();
+    }
     if (csv_.valid())
     {
         OFstream& os = csv_();
@@ -180,11 +186,9 @@ void Foam::couplingDiagnostics::writeProfile
 
     const label n = label(diagnostics_->n_classes());
     const label columns = 4 + n;
-    const fileName file
-    (
-        mesh_.time().globalPath()/"postProcessing"/"cfdDemCoupling"/"profiles"
-       /(mesh_.time().timeName() + ".csv")
-    );
+    const fileName dir(mesh_.time().globalPath()/"postProcessing"/"cfdDemCoupling"/"profiles");
+    mkDir(dir);
+    const fileName file(dir/(mesh_.time().timeName() + ".csv"));
     OFstream os(file);
     os.precision(8);
     os  << "z,solidFractionAxis,solidFractionSection";

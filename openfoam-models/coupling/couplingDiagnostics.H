@@ -57,19 +57,23 @@ class couplingDiagnostics
     scalarField classSums_;
     scalarField profileSums_;
     autoPtr<OFstream> csv_;
+    const word startTimeName_;
 
     void writeProfile(const particleSlots& slots, const volScalarField& voidfraction);
+    void openLog();
 
 public:
 
     couplingDiagnostics(const fvMesh& mesh, const dictionary& dict, scalar fluidDensity);
 
-    //- One coupling step: the forces just computed (3 per slot, N)
+    //- One coupling step: the forces just computed (3 per slot, N); log
+    //  false for the start state (it only primes the contact-force state)
     void update
     (
         const particleSlots& slots,
         rust::Slice<const double> fluidForce,
-        const volScalarField& voidfraction
+        const volScalarField& voidfraction,
+        bool log
     );
 };
 

@@ -121,6 +121,18 @@ Foam::scalar Foam::liggghtsCoupling::demTimeStep() const
 }
 
 
+bool Foam::liggghtsCoupling::variable(const std::string& name, scalar& value) const
+{
+    std::string copy(name);
+    // An equal-style variable comes back as a malloc'ed double; unknown names give null.
+    void* result = lammps_extract_variable(impl_->lmp, &copy[0], nullptr);
+    if (!result) return false;
+    value = *static_cast<double*>(result);
+    free(result);
+    return true;
+}
+
+
 void Foam::liggghtsCoupling::run(label nSteps)
 {
     const std::string line =

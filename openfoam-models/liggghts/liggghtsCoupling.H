@@ -59,6 +59,9 @@ public:
     //- DEM time step set by the script [s]
     scalar demTimeStep() const;
 
+    //- Value of an equal-style variable of the script, if it has one
+    bool variable(const std::string& name, scalar& value) const;
+
     //- Advance the DEM by nSteps steps with the forces last pushed
     void run(label nSteps);
 

@@ -22,6 +22,7 @@ Usage
 #include "fvCFD.H"
 #include "pisoControl.H"
 #include "cfdDemCoupling.H"
+#include "caseCheck.H"
 #include "clockTime.H"
 
 int main(int argc, char *argv[])
@@ -29,6 +30,12 @@ int main(int argc, char *argv[])
     argList::addNote
     (
         "Coupled CFD-DEM (OpenFOAM + LIGGGHTS) with the coupling physics in Rust"
+    );
+
+    argList::addBoolOption
+    (
+        "checkCase",
+        "check the case (mesh, particles, models, time steps) and stop before the first step"
     );
 
     #include "postProcess.H"
@@ -43,6 +50,12 @@ int main(int argc, char *argv[])
     // Forces of the start state, so that the first DEM steps feel the fluid (and a continued run
     // starts from the same forces as the uninterrupted one).
     coupling.evolve(voidfraction, U, p, phi, Us, Ksl, explicitSource, false);
+    checkCase(mesh, coupling, voidfraction, U, rho, nu);
+    if (args.found("checkCase"))
+    {
+        Info<< "Case check done (-checkCase): no time step run.\nEnd\n" << endl;
+        return 0;
+    }
 
     const scalar startTime = runTime.value();
     const scalar endTime = runTime.endTime().value();
