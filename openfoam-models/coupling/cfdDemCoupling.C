@@ -153,6 +153,23 @@ void Foam::cfdDemCoupling::resize(label nSlots)
 }
 
 
+Foam::label Foam::cfdDemCoupling::findHostCell(const point& p, label previous) const
+{
+    // Face planes: exact for the convex cells of these meshes and far cheaper than tets.
+    constexpr polyMesh::cellDecomposition mode = polyMesh::FACE_PLANES;
+    if (previous >= 0)
+    {
+        // Most particles stay in their cell, or move to a neighbour, within one CFD step.
+        if (mesh_.pointInCell(p, previous, mode)) return previous;
+        for (const label neighbour : mesh_.cellCells()[previous])
+        {
+            if (mesh_.pointInCell(p, neighbour, mode)) return neighbour;
+        }
+    }
+    return mesh_.findCell(p, mode);
+}
+
+
 void Foam::cfdDemCoupling::locate(const particleSlots& slots)
 {
     label present = 0, found = 0;
@@ -165,12 +182,7 @@ void Foam::cfdDemCoupling::locate(const particleSlots& slots)
         }
         ++present;
         const point p(slots.positions[3*i], slots.positions[3*i + 1], slots.positions[3*i + 2]);
-        // A particle that stayed in its cell needs no search.
-        const label previous = cells_[i];
-        if (previous < 0 || !mesh_.pointInCell(p, previous))
-        {
-            cells_[i] = mesh_.findCell(p);
-        }
+        cells_[i] = findHostCell(p, cells_[i]);
         if (cells_[i] >= 0) ++found;
     }
 
@@ -304,11 +316,13 @@ void Foam::cfdDemCoupling::evolve
     dem_.push();
     times_.forces = seconds(clock) - times_.dem - times_.locate - times_.voidage;
 
-    // The start state's forces are not a step of the run: nothing to log.
-    if (advanceDem)
-    {
-        writeRow();
-    }
+}
+
+
+void Foam::cfdDemCoupling::finishStep(scalar fluidWallTime)
+{
+    times_.fluid = fluidWallTime;
+    writeRow();
 }
 
 
@@ -328,7 +342,7 @@ void Foam::cfdDemCoupling::writeRow()
             << "time,nParticles,nLost,alphaMin,alphaMax,solidVolume,fieldSolidVolume,clippedVolume,clippedCells,"
             << "maxSolidFractionUnclipped,dragX,dragY,dragZ,forceX,forceY,forceZ,"
             << "fluidMomentumX,fluidMomentumY,fluidMomentumZ,momentumBalanceError,"
-            << "wallDEM,wallLocate,wallVoidage,wallForces" << nl;
+            << "wallDEM,wallLocate,wallVoidage,wallForces,wallFluid" << nl;
     }
 
     const vector exchanged(forceTotals_.exchanged[0], forceTotals_.exchanged[1], forceTotals_.exchanged[2]);
@@ -345,7 +359,8 @@ void Foam::cfdDemCoupling::writeRow()
         << forceTotals_.total[0] << ',' << forceTotals_.total[1] << ',' << forceTotals_.total[2] << ','
         << fluidMomentum_.x() << ',' << fluidMomentum_.y() << ',' << fluidMomentum_.z() << ','
         << balance << ','
-        << times_.dem << ',' << times_.locate << ',' << times_.voidage << ',' << times_.forces << nl;
+        << times_.dem << ',' << times_.locate << ',' << times_.voidage << ',' << times_.forces << ','
+        << times_.fluid << nl;
     os.flush();
 }
 

@@ -66,7 +66,7 @@ public:
     //- Wall time of the last coupling step per stage [s]
     struct stageTimes
     {
-        scalar dem = 0, locate = 0, voidage = 0, forces = 0;
+        scalar dem = 0, locate = 0, voidage = 0, forces = 0, fluid = 0;
     };
 
 private:
@@ -109,6 +109,7 @@ private:
 
     void resize(label nSlots);
     void locate(const particleSlots& slots);
+    label findHostCell(const point& p, label previous) const;
     void writeRow();
 
 public:
@@ -134,6 +135,9 @@ public:
         volVectorField& explicitSource,
         bool advanceDem = true
     );
+
+    //- Log the step (one row of coupling.csv) with the fluid solve's wall time [s]
+    void finishStep(scalar fluidWallTime);
 
     //- d(alpha_f)/dt for the pressure equation [1/s] (voidfractionRate)
     tmp<volScalarField> voidfractionRate

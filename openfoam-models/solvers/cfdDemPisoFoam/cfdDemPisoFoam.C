@@ -60,7 +60,6 @@ int main(int argc, char *argv[])
     const scalar startTime = runTime.value();
     const scalar endTime = runTime.endTime().value();
     clockTime wallClock;
-    scalar fluidTime = 0;
 
     Info<< "\nStarting time loop\n" << endl;
 
@@ -75,7 +74,7 @@ int main(int argc, char *argv[])
         {
             #include "pEqn.H"
         }
-        fluidTime = fluidClock.elapsedTime();
+        coupling.finishStep(fluidClock.elapsedTime());
 
         if (runTime.writeTime())
         {
@@ -90,7 +89,7 @@ int main(int argc, char *argv[])
             << "  " << label(100*done) << "%  ETA " << label(elapsed*(1 - done)/max(done, VSMALL)) << " s"
             << "  particles " << coupling.nParticles() << " (lost " << coupling.nLost() << ")"
             << "  wall s: DEM " << t.dem << " locate+voidage " << t.locate + t.voidage
-            << " forces " << t.forces << " fluid " << fluidTime << endl;
+            << " forces " << t.forces << " fluid " << t.fluid << endl;
     }
 
     Info<< "ExecutionTime = " << runTime.elapsedCpuTime() << " s"

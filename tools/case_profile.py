@@ -1,0 +1,47 @@
+#!/usr/bin/python3
+"""Wall-time split of a coupled run per coupling step, from the solver's coupling log.
+
+    tools/case_profile.py CASE/CFD [LABEL] [--skip N]
+
+Prints one Markdown table row: mean wall time per step (ms) of the DEM run, locate, voidage,
+forces (interpolation + forces + exchange fields + diagnostics), fluid (PISO), the total, and the
+share of the coupling layer (locate + voidage + forces) in the total. The first N steps (default
+10: octree build, first allocation) are skipped.
+"""
+import glob
+import os
+import sys
+
+
+def rows(cfd):
+    out = []
+    for path in sorted(glob.glob(os.path.join(cfd, "postProcessing", "cfdDemCoupling", "*", "coupling*.csv"))):
+        with open(path) as f:
+            header = f.readline().strip().split(",")
+            out += [dict(zip(header, map(float, line.split(",")))) for line in f if line.strip()]
+    return out
+
+
+def main(argv):
+    args = [a for a in argv if not a.startswith("--")]
+    skip = int(argv[argv.index("--skip") + 1]) if "--skip" in argv else 10
+    if "--skip" in argv:
+        args.remove(str(skip))
+    cfd = args[0]
+    label = args[1] if len(args) > 1 else cfd
+    data = rows(cfd)[skip:]
+    if not data:
+        sys.exit(f"case_profile.py: no coupling log rows in {cfd}")
+    keys = ["wallDEM", "wallLocate", "wallVoidage", "wallForces", "wallFluid"]
+    mean = {k: 1e3 * sum(r[k] for r in data) / len(data) for k in keys}
+    total = sum(mean.values())
+    layer = mean["wallLocate"] + mean["wallVoidage"] + mean["wallForces"]
+    particles = int(data[-1]["nParticles"])
+    print("| case | particles | steps | DEM ms | locate ms | voidage ms | forces ms | fluid ms | total ms | coupling layer |")
+    print("|---|---|---|---|---|---|---|---|---|---|")
+    print(f"| {label} | {particles} | {len(data)} | " + " | ".join(f"{mean[k]:.3f}" for k in keys)
+          + f" | {total:.3f} | {100 * layer / total:.1f} % |")
+
+
+if __name__ == "__main__":
+    main(sys.argv[1:])
