@@ -20,6 +20,8 @@ MPI_INC   := -I/usr/lib/x86_64-linux-gnu/openmpi/include -DOMPI_SKIP_MPICXX
 
 MODEL_DIRS := liggghts coupling \
               voidFractionModels/voidFractionModel voidFractionModels/centre \
+              voidFractionModels/diffusion voidFractionModels/divided \
+              interpolationModels/sizeWeighted ../cpp-shim/include \
               interpolationModels/interpolationModel interpolationModels/cellValue \
               forceModels/forceModel forceModels/ErgunWenYuDrag forceModels/pressureGradient \
               forceModels/Archimedes forceModels/virtualMass

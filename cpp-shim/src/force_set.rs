@@ -5,7 +5,9 @@ use crate::ffi::{ForceNeeds, ForceSummary};
 use crate::{guard, vectors, vectors_mut};
 use coupling_core::drag::{ErgunWenYu, FluidProperties};
 use coupling_core::error::CouplingError;
-use coupling_core::forces::{compute_forces, FluidAtParticles, ForceModel, ForceOutputs, VirtualMass};
+use coupling_core::forces::{
+    compute_forces, FluidAtParticles, ForceModel, ForceOutputs, VirtualMass,
+};
 use coupling_core::mesh::MeshView;
 use coupling_core::particles::ParticleView;
 
@@ -33,7 +35,9 @@ pub fn new_force_set(density: f64, kinematic_viscosity: f64) -> Result<Box<Force
 }
 
 fn sum(vectors: &[[f64; 3]]) -> [f64; 3] {
-    vectors.iter().fold([0.0; 3], |acc, v| [acc[0] + v[0], acc[1] + v[1], acc[2] + v[2]])
+    vectors.iter().fold([0.0; 3], |acc, v| {
+        [acc[0] + v[0], acc[1] + v[1], acc[2] + v[2]]
+    })
 }
 
 impl ForceSet {
@@ -57,7 +61,10 @@ impl ForceSet {
     pub fn add_archimedes(&mut self, gravity: [f64; 3]) -> Result<(), String> {
         guard::run(|| {
             if let Some(index) = gravity.iter().position(|g| !g.is_finite()) {
-                return Err(CouplingError::NonFinite { what: "gravity", index });
+                return Err(CouplingError::NonFinite {
+                    what: "gravity",
+                    index,
+                });
             }
             self.models.push(ForceModel::Archimedes { gravity });
             Ok(())
@@ -66,15 +73,22 @@ impl ForceSet {
 
     pub fn add_virtual_mass(&mut self, coefficient: f64) -> Result<(), String> {
         guard::run(|| {
-            self.models.push(ForceModel::VirtualMass(VirtualMass::new(coefficient)?));
+            self.models
+                .push(ForceModel::VirtualMass(VirtualMass::new(coefficient)?));
             Ok::<_, CouplingError>(())
         })
     }
 
     pub fn needs(&self) -> ForceNeeds {
         ForceNeeds {
-            pressure_gradient: self.models.iter().any(|m| matches!(m, ForceModel::PressureGradient)),
-            fluid_acceleration: self.models.iter().any(|m| matches!(m, ForceModel::VirtualMass(_))),
+            pressure_gradient: self
+                .models
+                .iter()
+                .any(|m| matches!(m, ForceModel::PressureGradient)),
+            fluid_acceleration: self
+                .models
+                .iter()
+                .any(|m| matches!(m, ForceModel::VirtualMass(_))),
         }
     }
 
@@ -126,7 +140,11 @@ impl ForceSet {
             let at = FluidAtParticles {
                 velocity: vectors("fluid velocity", fluid_velocity)?,
                 fluid_fraction,
-                pressure_gradient: if kinematic.is_empty() { &[] } else { &self.pressure_gradient },
+                pressure_gradient: if kinematic.is_empty() {
+                    &[]
+                } else {
+                    &self.pressure_gradient
+                },
                 fluid_acceleration: vectors("fluid acceleration", fluid_acceleration)?,
             };
             let total = vectors_mut("force", force)?;
@@ -143,7 +161,11 @@ impl ForceSet {
             Ok(ForceSummary {
                 drag,
                 total,
-                exchanged: [drag[0] + explicit[0], drag[1] + explicit[1], drag[2] + explicit[2]],
+                exchanged: [
+                    drag[0] + explicit[0],
+                    drag[1] + explicit[1],
+                    drag[2] + explicit[2],
+                ],
             })
         })
     }

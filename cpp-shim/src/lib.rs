@@ -6,12 +6,20 @@
 //! Every function the C++ side calls returns `Result` and runs inside a panic guard, so a bug turns
 //! into a C++ exception (and an OpenFOAM `FatalError`) instead of aborting across the boundary.
 
+mod diagnostics_bridge;
 mod force_set;
 mod guard;
+mod interpolation;
 mod voidage;
 
 pub use force_set::{new_force_set, ForceSet};
-pub use voidage::{new_centre_voidage, Voidage};
+pub use interpolation::{
+    new_size_weighted, size_weighted_partial_width, SizeWeightedInterpolation,
+};
+pub use voidage::{
+    divided_satellite_offsets, new_centre_voidage, new_diffusion_voidage, new_divided_voidage,
+    Voidage,
+};
 
 use coupling_core::error::CouplingError;
 
@@ -48,6 +56,17 @@ pub mod ffi {
         exchanged: [f64; 3],
     }
 
+    unsafe extern "C++" {
+        include!("haloExchange.h");
+
+        /// Communication across processor boundaries, implemented by the OpenFOAM side.
+        type HaloExchange;
+        fn exchange(self: Pin<&mut HaloExchange>, local: &[f64], remote: &mut [f64]);
+        fn reduce_max(self: Pin<&mut HaloExchange>, x: f64) -> f64;
+        fn reduce_min(self: Pin<&mut HaloExchange>, x: f64) -> f64;
+        fn reduce_max_in_place(self: Pin<&mut HaloExchange>, values: &mut [f64]);
+    }
+
     extern "Rust" {
         /// A voidage (fluid fraction) model with its scratch memory.
         type Voidage;
@@ -65,6 +84,88 @@ pub mod ffi {
             fluid_fraction: &mut [f64],
             particle_fluid_fraction: &mut [f64],
         ) -> Result<VoidageSummary>;
+
+        /// Diffusion voidage (paper eq 13-15) on this rank's mesh, copied and checked once:
+        /// internal faces (owner, neighbour, |S_f|/|d_PN|), cell volumes and sizes V^(1/3), and
+        /// the processor faces (cell, |S_f|/|d_PN|) in the order the halo exchange uses.
+        #[allow(clippy::too_many_arguments)]
+        fn new_diffusion_voidage(
+            alpha_min: f64,
+            bandwidth: f64,
+            size_ratio_threshold: f64,
+            diffusion_steps: i64,
+            form: &str,
+            owner: &[i32],
+            neighbour: &[i32],
+            face_coefficient: &[f64],
+            cell_volumes: &[f64],
+            cell_size: &[f64],
+            processor_cells: &[i32],
+            processor_coefficient: &[f64],
+        ) -> Result<Box<Voidage>>;
+        /// Diffusion voidage step on the mesh given at construction (collective in parallel).
+        #[allow(clippy::too_many_arguments)]
+        fn compute_on_mesh(
+            self: &mut Voidage,
+            positions: &[f64],
+            radii: &[f64],
+            cells: &[i32],
+            halo: Pin<&mut HaloExchange>,
+            fluid_fraction: &mut [f64],
+            particle_fluid_fraction: &mut [f64],
+        ) -> Result<VoidageSummary>;
+        /// The last step's diffusion applied to Ksl (kg/(m^3 s)) and Us (m/s), conserving
+        /// sum V Ksl and sum V Ksl Us; returns the sub-steps per field (0: nothing to smooth).
+        fn smooth_exchange(
+            self: &mut Voidage,
+            halo: Pin<&mut HaloExchange>,
+            ksl: &mut [f64],
+            us: &mut [f64],
+        ) -> Result<usize>;
+
+        /// Divided voidage (29 satellite points per particle).
+        fn new_divided_voidage(alpha_min: f64) -> Result<Box<Voidage>>;
+        /// Satellite offsets in particle radii, 3 x 29 values.
+        fn divided_satellite_offsets() -> Vec<f64>;
+        /// Divided voidage step: `satellite_cells` (29 per slot, -1: not in this rank's mesh),
+        /// `found` (per slot: points located on any rank; empty in serial).
+        #[allow(clippy::too_many_arguments)]
+        fn compute_divided(
+            self: &mut Voidage,
+            positions: &[f64],
+            radii: &[f64],
+            cells: &[i32],
+            cell_volumes: &[f64],
+            satellite_cells: &[i32],
+            found: &[i32],
+            fluid_fraction: &mut [f64],
+            particle_fluid_fraction: &mut [f64],
+        ) -> Result<VoidageSummary>;
+
+        /// Size-weighted interpolation (paper eq 16-17) with its cell-centre index.
+        type SizeWeightedInterpolation;
+        fn new_size_weighted(cell_centres: &[f64]) -> Result<Box<SizeWeightedInterpolation>>;
+        /// Values per slot of the partial sums.
+        fn size_weighted_partial_width() -> usize;
+        /// Per-slot partial sums over this rank's cells (to be summed over the ranks).
+        fn partial_sums(
+            self: &SizeWeightedInterpolation,
+            positions: &[f64],
+            radii: &[f64],
+            cells: &[i32],
+            field: &[f64],
+            partial: &mut [f64],
+        ) -> Result<()>;
+        /// Values at the slots hosted here from the summed partial sums (zero elsewhere).
+        fn finish(
+            self: &SizeWeightedInterpolation,
+            positions: &[f64],
+            radii: &[f64],
+            cells: &[i32],
+            field: &[f64],
+            partial: &[f64],
+            out: &mut [f64],
+        ) -> Result<()>;
 
         /// The list of fluid force models with their per-particle scratch memory.
         type ForceSet;
@@ -119,17 +220,28 @@ pub mod ffi {
         ) -> Result<[f64; 3]>;
 
         /// Host-cell value of a cell vector field at each particle (zero off this rank).
-        fn interpolate_cell_value_vector(cells: &[i32], field: &[f64], out: &mut [f64]) -> Result<()>;
+        fn interpolate_cell_value_vector(
+            cells: &[i32],
+            field: &[f64],
+            out: &mut [f64],
+        ) -> Result<()>;
     }
 }
 
 /// Views a flat `x0 y0 z0 x1 ...` slice as vectors; `what` names it in the error.
-pub(crate) fn vectors<'a>(what: &'static str, flat: &'a [f64]) -> Result<&'a [[f64; 3]], CouplingError> {
+pub(crate) fn vectors<'a>(
+    what: &'static str,
+    flat: &'a [f64],
+) -> Result<&'a [[f64; 3]], CouplingError> {
     let (chunks, rest) = flat.as_chunks::<3>();
     if rest.is_empty() {
         Ok(chunks)
     } else {
-        Err(CouplingError::LengthMismatch { what, expected: 3 * chunks.len() + 3, found: flat.len() })
+        Err(CouplingError::LengthMismatch {
+            what,
+            expected: 3 * chunks.len() + 3,
+            found: flat.len(),
+        })
     }
 }
 
@@ -143,11 +255,19 @@ pub(crate) fn vectors_mut<'a>(
     if rest.is_empty() {
         Ok(chunks)
     } else {
-        Err(CouplingError::LengthMismatch { what, expected: 3 * chunks.len() + 3, found: len })
+        Err(CouplingError::LengthMismatch {
+            what,
+            expected: 3 * chunks.len() + 3,
+            found: len,
+        })
     }
 }
 
-fn interpolate_cell_value_vector(cells: &[i32], field: &[f64], out: &mut [f64]) -> Result<(), String> {
+fn interpolate_cell_value_vector(
+    cells: &[i32],
+    field: &[f64],
+    out: &mut [f64],
+) -> Result<(), String> {
     guard::run(|| {
         let field = vectors("field", field)?;
         let out = vectors_mut("out", out)?;

@@ -36,5 +36,6 @@ pub use interpolation::{cell_value_scalar, cell_value_vector, CellCentreIndex, S
 pub use mesh::MeshView;
 pub use particles::ParticleView;
 pub use voidage::{
-    CentreVoidage, DiffusionForm, DiffusionScratch, DiffusionVoidage, MeshTopology, VoidageReport,
+    CentreVoidage, DiffusionForm, DiffusionMesh, DiffusionScratch, DiffusionVoidage,
+    DividedVoidage, Halo, MeshTopology, ProcessorFaces, SerialHalo, VoidageReport,
 };

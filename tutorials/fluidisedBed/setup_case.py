@@ -1,10 +1,12 @@
 #!/usr/bin/python3
 """Write the parameter-dependent files of the fluidised-bed case (called by Allrun).
 
-    /usr/bin/python3 setup_case.py [--diameter MM] [--short] [--np N]
+    /usr/bin/python3 setup_case.py [--diameter MM] [--short] [--np N] [--case DIR] [--relative-lcase]
 
 Writes, deterministically from the arguments (the committed versions are those of the default
-call, d = 2 mm, full run, np 2 in decomposeParDict):
+call, d = 2 mm, full run, np 2 in decomposeParDict, with --relative-lcase; without it, i.e. in
+every Allrun run, DEM/parameters.lmp names liggghts-case/ by its absolute path, so a run folder
+copied elsewhere still finds it):
     DEM/parameters.lmp            LIGGGHTS variables included by both DEM scripts
     CFD/system/blockMeshDict      5-block O-grid of the pipe
     CFD/system/runControl         endTime / writeInterval, included by controlDict
@@ -149,8 +151,8 @@ def u_field(args_text, d, t_ramp):
     u_end = u_end_for(d)
     return header(args_text, "volVectorField", "U", "0") + """
 // Interstitial fluid velocity. At the inlet (fluid fraction 1) it equals the superficial velocity.
-// Inlet ramp: U_z from 0 to %s m/s over %g s (2.5 x u_mf Wen-Yu = %s m/s, or 1.8 x u_mf Ergun
-// at voidage %g = %s m/s, whichever is larger), held constant afterwards.
+// Inlet ramp: U_z from 0 to %s m/s over %g s, held constant afterwards:
+// the larger of 2.5 x u_mf Wen-Yu (%s m/s) and 1.8 x u_mf Ergun at voidage %g (%s m/s).
 
 dimensions      [0 1 -1 0 0 0 0];
 
@@ -208,7 +210,7 @@ simpleCoeffs
 """ % (n, n)
 
 
-def parameters_lmp(args_text, d, lcase_rel):
+def parameters_lmp(args_text, d, lcase):
     R = 0.5 * PIPE_DIAMETER
     vp = math.pi * d ** 3 / 6.0
     n_insert = int(round(OVERFILL * (1.0 - EPS_GUESS) * math.pi * R * R * BED_HEIGHT / vp))
@@ -230,17 +232,18 @@ variable dt          equal %s        # DEM time step, s (x couplingInterval %d =
 variable nInsert     equal %d        # inserted: %g x the count of a %g m bed at voidage %g
 variable dumpEvery   equal %d        # DEM steps between dumps (0.05 s)
 variable vSettled    equal 1e-3          # settled when the rms particle speed is below this, m/s
-variable lcase       string %s   # liggghts-case/ relative to DEM/ (and to CFD/)
+variable lcase       string %s   # liggghts-case/ (Allrun writes its absolute path: a copied case still finds it)
 """ % (args_text, fmt(d), fmt(0.5 * d), fmt(RHO_P), fmt(R), fmt(PIPE_HEIGHT), fmt(BED_HEIGHT),
        fmt(0.25 * d), fmt(DEM_DT), COUPLING_INTERVAL, n_insert, OVERFILL, BED_HEIGHT, EPS_GUESS,
-       dump_every, lcase_rel)
+       dump_every, lcase)
 
 
-def write(path, text):
+def write(case, rel, text):
+    path = os.path.join(case, rel)
     os.makedirs(os.path.dirname(path), exist_ok=True)
     with open(path, "w") as f:
         f.write(text)
-    print("setup_case.py: wrote %s" % os.path.relpath(path, HERE))
+    print("setup_case.py: wrote %s" % rel)
 
 
 def main():
@@ -249,6 +252,9 @@ def main():
     ap.add_argument("--short", action="store_true", help="short run: ramp over 0.6 s instead of 2 s")
     ap.add_argument("--np", type=int, default=2, help="numberOfSubdomains for decomposeParDict (default 2)")
     ap.add_argument("--case", default=HERE, help="case folder to write into (default: this script's folder)")
+    ap.add_argument("--relative-lcase", action="store_true",
+                    help="write lcase relative to DEM/ (only to regenerate the committed file; runs use the "
+                         "absolute path of this repository's liggghts-case/, so a copied case still finds it)")
     a = ap.parse_args()
     if not (0.2 <= a.diameter <= 6.0):
         sys.exit("setup_case.py: --diameter %g mm is outside 0.2..6 mm" % a.diameter)
@@ -259,12 +265,14 @@ def main():
     t_end = 0.6 if a.short else 2.0
     n_dec = a.np if a.np > 1 else 2
     args_text = "--diameter %g%s" % (a.diameter, " --short" if a.short else "")
-    lcase_rel = os.path.relpath(os.path.join(ROOT, "liggghts-case"), os.path.join(case, "DEM"))
-    write(os.path.join(case, "DEM", "parameters.lmp"), parameters_lmp(args_text, d, lcase_rel))
-    write(os.path.join(case, "CFD", "system", "blockMeshDict"), block_mesh_dict("no parameters"))
-    write(os.path.join(case, "CFD", "system", "runControl"), run_control("--short" if a.short else "no --short", t_end, 0.1))
-    write(os.path.join(case, "CFD", "system", "decomposeParDict"), decompose_par_dict("--np %d" % n_dec, n_dec))
-    write(os.path.join(case, "CFD", "0", "U"), u_field(args_text, d, t_end))
+    lcase = os.path.join(ROOT, "liggghts-case")
+    if a.relative_lcase:
+        lcase = os.path.relpath(lcase, os.path.join(case, "DEM"))
+    write(case, "DEM/parameters.lmp", parameters_lmp(args_text, d, lcase))
+    write(case, "CFD/system/blockMeshDict", block_mesh_dict("no parameters"))
+    write(case, "CFD/system/runControl", run_control("--short" if a.short else "no --short", t_end, 0.1))
+    write(case, "CFD/system/decomposeParDict", decompose_par_dict("--np %d" % n_dec, n_dec))
+    write(case, "CFD/0/U", u_field(args_text, d, t_end))
 
 
 if __name__ == "__main__":

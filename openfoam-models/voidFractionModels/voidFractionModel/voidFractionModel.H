@@ -9,6 +9,11 @@ Description
     a model here reads and checks its keywords and hands the mesh and
     particle data over as slices.
 
+    Models: centre (PCM), diffusion (paper eq 13-15), divided (satellite
+    points). smoothExchange(Ksl, Us) is a hook for models that also smooth
+    the momentum-exchange fields (diffusion); the others leave them as they
+    are.
+
 SourceFiles
     voidFractionModel.C
 
@@ -63,6 +68,13 @@ public:
         volScalarField& voidfraction,
         scalarField& particleVoidfraction
     ) = 0;
+
+    //- Smooth the implicit exchange fields like the voidage (diffusion with
+    //  smoothExchange yes), conserving sum(V Ksl) and sum(V Ksl Us). Call it
+    //  once per coupling step after Ksl and Us are filled, on every rank.
+    //  Default: nothing.
+    virtual void smoothExchange(volScalarField& Ksl, volVectorField& Us)
+    {}
 };
 
 } // End namespace Foam

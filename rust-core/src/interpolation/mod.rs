@@ -9,7 +9,7 @@ pub mod cell_value;
 pub mod size_weighted;
 
 pub use cell_value::{cell_value_scalar, cell_value_vector};
-pub use size_weighted::{CellCentreIndex, SizeWeighted};
+pub use size_weighted::{CellCentreIndex, SizeWeighted, PARTIAL_WIDTH};
 
 /// Dictionary names of the interpolation models, sorted.
 pub const VALID_NAMES: &[&str] = &["cellValue", "sizeWeighted"];

@@ -22,6 +22,7 @@ const MAX_BUCKETS_PER_CELL: usize = 64;
 pub struct CellCentreIndex {
     centres: Vec<[f64; 3]>,
     origin: [f64; 3],
+    upper: [f64; 3],
     bucket_size: f64,
     dims: [usize; 3],
     starts: Vec<usize>,
@@ -78,6 +79,7 @@ impl CellCentreIndex {
         let mut index = Self {
             centres: cell_centres.to_vec(),
             origin,
+            upper: [origin[0] + ext[0], origin[1] + ext[1], origin[2] + ext[2]],
             bucket_size: h,
             dims,
             starts: vec![0; dims[0] * dims[1] * dims[2] + 1],
@@ -109,6 +111,13 @@ impl CellCentreIndex {
     #[must_use]
     pub fn bucket_size(&self) -> f64 {
         self.bucket_size
+    }
+
+    /// `true` if the ball of radius `r` (m) about `x` reaches the bounding box of the centres.
+    #[must_use]
+    pub fn ball_reaches(&self, x: [f64; 3], r: f64) -> bool {
+        !self.centres.is_empty()
+            && (0..3).all(|a| x[a] + r >= self.origin[a] && x[a] - r <= self.upper[a])
     }
 
     fn axis_bucket(&self, axis: usize, x: f64) -> usize {
@@ -277,6 +286,97 @@ impl SizeWeighted {
             for (_, w) in out.iter_mut() {
                 *w /= sum;
             }
+        }
+        Ok(())
+    }
+}
+
+/// Entries per particle of the partial sums of [`SizeWeighted::partial_sums_vector`].
+pub const PARTIAL_WIDTH: usize = 8;
+
+impl SizeWeighted {
+    /// Eq 17 on a decomposed mesh, step 1: for every particle slot with a radius (whatever its
+    /// host rank), the sums over the cell centres of *this rank* inside the sphere:
+    /// `[sum w, sum w u_x, sum w u_y, sum w u_z, exact hits, sum of exact-hit u (3)]`,
+    /// w = 1 / |x_p - x_i|. Summed over the ranks (the caller's all-reduce) and passed to
+    /// [`SizeWeighted::finish_vector`] on the host rank, they give exactly the serial result,
+    /// cell centres on the other side of a processor boundary included. Particles whose sphere
+    /// misses this rank's bounding box cost one box test.
+    ///
+    /// # Errors
+    /// [`CouplingError::LengthMismatch`], [`CouplingError::NonFinite`].
+    pub fn partial_sums_vector(
+        particles: &ParticleView,
+        index: &CellCentreIndex,
+        field: &[[f64; 3]],
+        partial: &mut [[f64; PARTIAL_WIDTH]],
+    ) -> Result<()> {
+        particles.check_lengths()?;
+        check_len("field", index.n_cells(), field.len())?;
+        check_len("partial", particles.len(), partial.len())?;
+        check_finite3("field", field)?;
+        for (i, out) in partial.iter_mut().enumerate() {
+            *out = [0.0; PARTIAL_WIDTH];
+            let (x, r) = (particles.positions[i], particles.radii[i]);
+            if r <= 0.0 || !index.ball_reaches(x, r) {
+                continue;
+            }
+            index.for_each_inside(x, r, |c, d| {
+                let u = field[c];
+                if d <= EXACT_HIT_FRACTION * r {
+                    out[4] += 1.0;
+                    out[5] += u[0];
+                    out[6] += u[1];
+                    out[7] += u[2];
+                } else {
+                    let w = 1.0 / d;
+                    out[0] += w;
+                    out[1] += w * u[0];
+                    out[2] += w * u[1];
+                    out[3] += w * u[2];
+                }
+            });
+        }
+        Ok(())
+    }
+
+    /// Step 2: the interpolated value of every particle hosted on this rank from the partial
+    /// sums over all ranks (exact hit, else the weighted mean, else the host-cell value); zero
+    /// for particles not on this rank.
+    ///
+    /// # Errors
+    /// [`CouplingError::LengthMismatch`], [`CouplingError::InvalidCell`],
+    /// [`CouplingError::NonFinite`].
+    pub fn finish_vector(
+        particles: &ParticleView,
+        index: &CellCentreIndex,
+        field: &[[f64; 3]],
+        partial: &[[f64; PARTIAL_WIDTH]],
+        out: &mut [[f64; 3]],
+    ) -> Result<()> {
+        check_len("field", index.n_cells(), field.len())?;
+        check_len("partial", particles.len(), partial.len())?;
+        check_inputs(particles, index, out.len())?;
+        for (i, o) in out.iter_mut().enumerate() {
+            let Ok(Some(host)) = host_cell(particles.cells, i, index.n_cells()) else {
+                *o = [0.0; 3];
+                continue;
+            };
+            let s = &partial[i];
+            let v = if s[4] > 0.0 {
+                [s[5] / s[4], s[6] / s[4], s[7] / s[4]]
+            } else if s[0] > 0.0 {
+                [s[1] / s[0], s[2] / s[0], s[3] / s[0]]
+            } else {
+                field[host]
+            };
+            if !v.iter().all(|c| c.is_finite()) {
+                return Err(CouplingError::NonFinite {
+                    what: "partial",
+                    index: i,
+                });
+            }
+            *o = v;
         }
         Ok(())
     }
@@ -493,6 +593,80 @@ mod tests {
                 assert!((out[i] - expect).abs() < 1e-13, "particle {i}");
             }
         }
+    }
+
+    /// Two "ranks" (centres split at x = 0.04) with summed partial sums give the serial values.
+    #[test]
+    fn partial_sums_over_split_mesh_match_serial() {
+        let h = 0.01;
+        let m = BoxMesh::new(8, 5, 5, h);
+        let field: Vec<[f64; 3]> = m.centres.iter().map(linear).collect();
+        let index = CellCentreIndex::new(&m.centres).unwrap();
+        let mut rng = SplitMix64::new(3);
+        let n = 100;
+        let pos: Vec<[f64; 3]> = (0..n)
+            .map(|_| {
+                [
+                    rng.range(0.0, 0.08),
+                    rng.range(0.0, 0.05),
+                    rng.range(0.0, 0.05),
+                ]
+            })
+            .collect();
+        let mut pos = pos;
+        pos[0] = m.centres[m.cell(3, 2, 2)]; // exact hit
+        let radii: Vec<f64> = (0..n).map(|_| rng.range(0.002, 0.02)).collect();
+        let host = |x: &[f64; 3]| {
+            m.cell(
+                (x[0] / h) as usize,
+                (x[1] / h) as usize,
+                (x[2] / h) as usize,
+            )
+        };
+        let cells: Vec<i32> = pos.iter().map(|x| host(x) as i32).collect();
+        let view = ParticleView::new(&pos, &pos, &radii, &cells).unwrap();
+        let mut serial = vec![[0.0; 3]; n];
+        SizeWeighted::interpolate_vector(&view, &index, &field, &mut serial).unwrap();
+
+        let mut total = vec![[0.0; PARTIAL_WIDTH]; n];
+        let mut parts = Vec::new();
+        for r in 0..2 {
+            let global: Vec<usize> = (0..m.centres.len())
+                .filter(|&c| usize::from(c % 8 >= 4) == r)
+                .collect();
+            let centres: Vec<[f64; 3]> = global.iter().map(|&g| m.centres[g]).collect();
+            let f: Vec<[f64; 3]> = global.iter().map(|&g| field[g]).collect();
+            let idx = CellCentreIndex::new(&centres).unwrap();
+            let local: Vec<i32> = cells
+                .iter()
+                .map(|&c| {
+                    global
+                        .iter()
+                        .position(|&g| g == c as usize)
+                        .map_or(-1, |l| l as i32)
+                })
+                .collect();
+            let mut partial = vec![[0.0; PARTIAL_WIDTH]; n];
+            let v = ParticleView::new(&pos, &pos, &radii, &local).unwrap();
+            SizeWeighted::partial_sums_vector(&v, &idx, &f, &mut partial).unwrap();
+            for (t, p) in total.iter_mut().zip(&partial) {
+                for k in 0..PARTIAL_WIDTH {
+                    t[k] += p[k];
+                }
+            }
+            parts.push((idx, f, local));
+        }
+        let mut checked = 0;
+        for (idx, f, local) in &parts {
+            let v = ParticleView::new(&pos, &pos, &radii, local).unwrap();
+            let mut out = vec![[0.0; 3]; n];
+            SizeWeighted::finish_vector(&v, idx, f, &total, &mut out).unwrap();
+            for i in (0..n).filter(|&i| local[i] >= 0) {
+                assert!(close3(out[i], serial[i], 1e-13), "particle {i}");
+                checked += 1;
+            }
+        }
+        assert_eq!(checked, n);
     }
 
     #[test]

@@ -54,15 +54,17 @@ pub(crate) fn pcm_solid_fraction(
     Ok((volume, located))
 }
 
-/// Bounded fluid fraction of one cell and the solid volume removed.
-fn bound_one(solid: f64, cell_volume: f64, alpha_min: f64) -> (f64, f64) {
+/// Bounded fluid fraction of one cell, the solid volume removed (m^3) and whether the cell was
+/// raised to `alpha_min`.
+fn bound_one(solid: f64, cell_volume: f64, alpha_min: f64) -> (f64, f64, bool) {
     let alpha = 1.0 - solid;
     if alpha < alpha_min {
-        (alpha_min, (solid - (1.0 - alpha_min)) * cell_volume)
+        (alpha_min, (solid - (1.0 - alpha_min)) * cell_volume, true)
     } else if solid < 0.0 {
-        (1.0, solid * cell_volume)
+        // Round-off undershoot of a diffused field: alpha_f = 1, bookkeeping stays exact.
+        (1.0, solid * cell_volume, false)
     } else {
-        (alpha, 0.0)
+        (alpha, 0.0, false)
     }
 }
 
@@ -79,11 +81,9 @@ pub(crate) fn bound_in_place(
     let mut max_solid = 0.0_f64;
     for (x, &v) in field.iter_mut().zip(cell_volumes) {
         let s = *x;
-        let (a, clipped) = bound_one(s, v, alpha_min);
+        let (a, clipped, raised) = bound_one(s, v, alpha_min);
         max_solid = max_solid.max(s);
-        if s > 1.0 - alpha_min {
-            clipped_cells += 1;
-        }
+        clipped_cells += usize::from(raised);
         clipped_volume += clipped;
         *x = a;
     }
@@ -104,4 +104,21 @@ pub(crate) fn particle_fluid_fractions(
         };
     }
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn bounding_bookkeeping_is_exact_including_round_off_undershoot() {
+        let volumes = [2.0, 1.0, 1.0, 1.0];
+        let mut field = [-1e-18, 0.5, 0.9, 0.0];
+        let (clipped, cells, max_solid) = bound_in_place(&mut field, &volumes, 0.3);
+        assert_eq!(field, [1.0, 0.5, 0.3, 1.0]);
+        assert_eq!(cells, 1);
+        assert_eq!(max_solid, 0.9);
+        // 0.2 m^3 over alphaMin in cell 2, -2e-18 m^3 of undershoot in cell 0.
+        assert!((clipped - (0.2 - 2e-18)).abs() < 1e-16);
+    }
 }

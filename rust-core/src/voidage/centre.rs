@@ -20,6 +20,19 @@ use crate::particles::ParticleView;
 /// | Property | Description | Type | Required | Default |
 /// |---|---|---|---|---|
 /// | `alphaMin` | lower bound of alpha_f | scalar in (0, 1) | yes | - |
+///
+/// ```
+/// use coupling_core::{CentreVoidage, MeshView, ParticleView};
+/// // One 1 cm cubic cell holding a 5 mm sphere: alpha_f = 1 - pi/6 * 0.5^3.
+/// let mesh = MeshView::new(&[[0.0; 3]], &[1e-6])?;
+/// let x = [[0.0; 3]];
+/// let particles = ParticleView::new(&x, &x, &[2.5e-3], &[0])?;
+/// let (mut alpha, mut alpha_p) = ([0.0], [0.0]);
+/// let report = CentreVoidage::new(0.3)?.compute(&particles, &mesh, &mut alpha, &mut alpha_p)?;
+/// assert!((alpha[0] - (1.0 - std::f64::consts::FRAC_PI_6 / 8.0)).abs() < 1e-12);
+/// assert_eq!(report.clipped_cells, 0);
+/// # Ok::<(), coupling_core::CouplingError>(())
+/// ```
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct CentreVoidage {
     alpha_min: f64,

@@ -2,6 +2,7 @@
 //! (paper eq 13-15, "virtual mass distribution function").
 
 use super::bounding::{bound_in_place, particle_fluid_fractions, pcm_solid_fraction};
+use super::halo::{DiffusionMesh, Halo, ProcessorFaces, SerialHalo};
 use super::smoothing::diffuse;
 pub use super::smoothing::{
     smooth_field, DiffusionForm, DiffusionScratch, MeshTopology, MAX_SUBSTEPS, STABILITY_SAFETY,
@@ -18,6 +19,10 @@ pub const GAMMA_PCM: f64 = 1e-3;
 pub const REGION_SIGMAS: f64 = 3.0;
 /// Diameters within this relative difference form one size class (`perClass`).
 pub const CLASS_TOLERANCE: f64 = 1e-6;
+/// Largest `sizeRatioThreshold` accepted.
+pub const MAX_SIZE_RATIO_THRESHOLD: f64 = 10.0;
+/// Cap on the layers of one Gamma region (keeps the integer arithmetic far from overflow).
+const MAX_LAYERS: f64 = (1u32 << 30) as f64;
 
 /// One size class of `perClass`.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -40,21 +45,28 @@ struct SizeClass {
 /// 0.001 elsewhere. The region of a coarse particle is every cell within
 /// ceil(sqrt(3) * 3 sigma / h_c) face-neighbour layers of its host cell, sigma = sqrt(2 tau):
 /// that octahedron of layers contains the ball of radius 3 sigma (97 % of the kernel's volume) on
-/// a Cartesian mesh. Only internal faces carry flux, so sum_c a_c V_c is conserved to round-off.
+/// a Cartesian mesh. Only internal (and processor) faces carry flux, so sum_c a_c V_c is
+/// conserved to round-off.
 ///
 /// **Bandwidth.** `paper` and `conservative` diffuse one field with the largest coarse diameter
-/// on this rank; `perClass` diffuses each coarse size class with its own d. If no particle is
-/// coarse the diffusion is skipped and the result is identical to `centre`.
+/// (over all ranks); `perClass` diffuses each coarse size class with its own d. If no particle is
+/// coarse the diffusion is skipped and the result is identical to `centre` (same cost).
+///
+/// **Parallel.** [`DiffusionVoidage::compute_on`] takes a [`DiffusionMesh`] with the processor
+/// faces and a [`Halo`]: the largest coarse diameter, the size classes, the Gamma regions and the
+/// stability limit are reduced over the ranks, and every sub-step exchanges the field across the
+/// processor faces, so a decomposed run gives the serial field to round-off. Every rank must pass
+/// the same particle list (all slots, host cell -1 where not on that rank), as the coupling does.
 ///
 /// **Bounding.** The result is bounded to [alpha_min, 1]; the removed solid volume is reported.
 ///
 /// | Property | Description | Type | Required | Default |
 /// |---|---|---|---|---|
 /// | `alphaMin` | lower bound of alpha_f | scalar in (0, 1) | yes | - |
-/// | `bandwidth` | kernel bandwidth b / d, b = sqrt(4 tau) | scalar > 0 | yes | - |
-/// | `sizeRatioThreshold` | d / h_c from which a particle is coarse | scalar > 0 | no | 0.2 |
-/// | `diffusionSteps` | minimum number of explicit sub-steps | integer >= 1 | no | 1 |
-/// | `diffusionForm` | `paper`, `conservative` or `perClass` ([`DiffusionForm`]) | word | no | `paper` |
+/// | `bandwidth` | kernel bandwidth b / d, b = sqrt(4 tau) | scalar > 0 | no (C++ default) | - |
+/// | `sizeRatioThreshold` | d / h_c from which a particle is coarse | scalar in (0, 10] | no | 0.2 |
+/// | `diffusionSteps` | minimum number of explicit sub-steps | integer in [1, 10000] | no | 1 |
+/// | `form` | `paper`, `conservative` or `perClass` ([`DiffusionForm`]) | word | no | `paper` |
 ///
 /// The struct owns its scratch memory (sized on first use, reused afterwards).
 #[derive(Debug, Clone)]
@@ -65,11 +77,15 @@ pub struct DiffusionVoidage {
     steps: usize,
     form: DiffusionForm,
     gamma: Vec<f64>,
+    gamma_is_pcm: bool,
     reach: Vec<i32>,
     class_field: Vec<f64>,
     momentum: Vec<[f64; 3]>,
     class_of: Vec<usize>,
     classes: Vec<SizeClass>,
+    class_flags: Vec<f64>,
+    halo_local: Vec<f64>,
+    halo_remote: Vec<f64>,
     scratch: DiffusionScratch,
     last_tau: f64,
     last_substeps: usize,
@@ -82,8 +98,8 @@ impl DiffusionVoidage {
     pub const DEFAULT_STEPS: usize = 1;
 
     /// # Errors
-    /// [`CouplingError::OutOfRange`] naming `alphaMin`, `bandwidth`, `sizeRatioThreshold` or
-    /// `diffusionSteps`.
+    /// [`CouplingError::OutOfRange`] naming `alphaMin` (0, 1), `bandwidth` (0, inf),
+    /// `sizeRatioThreshold` (0, 10] or `diffusionSteps` [1, 10000].
     pub fn new(
         alpha_min: f64,
         bandwidth: f64,
@@ -93,13 +109,16 @@ impl DiffusionVoidage {
     ) -> Result<Self> {
         let alpha_min = check_open("alphaMin", alpha_min, 0.0, 1.0, "(0, 1)")?;
         let bandwidth = check_open("bandwidth", bandwidth, 0.0, f64::INFINITY, "(0, inf)")?;
-        let size_ratio_threshold = check_open(
-            "sizeRatioThreshold",
-            size_ratio_threshold,
-            0.0,
-            f64::INFINITY,
-            "(0, inf)",
-        )?;
+        if !(size_ratio_threshold.is_finite()
+            && size_ratio_threshold > 0.0
+            && size_ratio_threshold <= MAX_SIZE_RATIO_THRESHOLD)
+        {
+            return Err(CouplingError::OutOfRange {
+                key: "sizeRatioThreshold",
+                value: size_ratio_threshold,
+                valid: "(0, 10]",
+            });
+        }
         if steps == 0 || steps > MAX_SUBSTEPS {
             return Err(CouplingError::OutOfRange {
                 key: "diffusionSteps",
@@ -114,11 +133,15 @@ impl DiffusionVoidage {
             steps,
             form,
             gamma: Vec::new(),
+            gamma_is_pcm: false,
             reach: Vec::new(),
             class_field: Vec::new(),
             momentum: Vec::new(),
             class_of: Vec::new(),
             classes: Vec::new(),
+            class_flags: Vec::new(),
+            halo_local: Vec::new(),
+            halo_remote: Vec::new(),
             scratch: DiffusionScratch::new(),
             last_tau: 0.0,
             last_substeps: 0,
@@ -155,21 +178,21 @@ impl DiffusionVoidage {
         self.form
     }
 
-    /// Pseudo-time tau (m^2) of the last [`DiffusionVoidage::compute`] (the largest one for
-    /// `perClass`); 0 if the diffusion was skipped.
+    /// Pseudo-time tau (m^2) of the last compute (the largest one for `perClass`); 0 if the
+    /// diffusion was skipped.
     #[must_use]
     pub fn last_tau(&self) -> f64 {
         self.last_tau
     }
 
-    /// Explicit sub-steps taken by the last [`DiffusionVoidage::compute`] (summed over classes).
+    /// Explicit sub-steps taken by the last compute (summed over classes).
     #[must_use]
     pub fn last_substeps(&self) -> usize {
         self.last_substeps
     }
 
-    /// Gamma per cell of the last [`DiffusionVoidage::compute`] (for `perClass`: the union of all
-    /// coarse regions); empty before the first call.
+    /// Gamma per cell of the last compute (for `perClass`: the union of all coarse regions);
+    /// empty before the first call.
     #[must_use]
     pub fn gamma(&self) -> &[f64] {
         &self.gamma
@@ -177,7 +200,7 @@ impl DiffusionVoidage {
 
     /// Writes alpha_f of every cell into `fluid_fraction` (length n_cells) and the host-cell fluid
     /// fraction of every particle into `particle_fluid_fraction` (length n_particles; 1 for
-    /// particles not on this rank).
+    /// particles not on this rank). Serial; validates `topology` on every call.
     ///
     /// # Errors
     /// [`CouplingError::LengthMismatch`], [`CouplingError::InvalidCell`], the topology's errors,
@@ -190,6 +213,48 @@ impl DiffusionVoidage {
         particle_fluid_fraction: &mut [f64],
     ) -> Result<VoidageReport> {
         topology.validate()?;
+        self.run(
+            particles,
+            topology,
+            &ProcessorFaces::default(),
+            &mut SerialHalo,
+            fluid_fraction,
+            particle_fluid_fraction,
+        )
+    }
+
+    /// [`DiffusionVoidage::compute`] on one rank of a (possibly) decomposed mesh, validated once
+    /// at construction of `mesh`. Collective over the ranks of `halo`.
+    ///
+    /// # Errors
+    /// As [`DiffusionVoidage::compute`].
+    pub fn compute_on(
+        &mut self,
+        particles: &ParticleView,
+        mesh: &DiffusionMesh,
+        halo: &mut dyn Halo,
+        fluid_fraction: &mut [f64],
+        particle_fluid_fraction: &mut [f64],
+    ) -> Result<VoidageReport> {
+        self.run(
+            particles,
+            &mesh.topology(),
+            &mesh.processor(),
+            halo,
+            fluid_fraction,
+            particle_fluid_fraction,
+        )
+    }
+
+    fn run(
+        &mut self,
+        particles: &ParticleView,
+        topology: &MeshTopology,
+        processor: &ProcessorFaces,
+        halo: &mut dyn Halo,
+        fluid_fraction: &mut [f64],
+        particle_fluid_fraction: &mut [f64],
+    ) -> Result<VoidageReport> {
         particles.check_lengths()?;
         check_len(
             "particle_fluid_fraction",
@@ -198,30 +263,37 @@ impl DiffusionVoidage {
         )?;
         let (particle_volume, located) =
             pcm_solid_fraction(particles, topology.cell_volumes, fluid_fraction)?;
-        self.size_for(topology.n_cells(), particles.len());
+        self.size_for(topology.n_cells(), particles.len(), processor.len());
         self.last_tau = 0.0;
         self.last_substeps = 0;
 
         let threshold = self.size_ratio_threshold;
         let coarse = |i: usize| is_coarse(particles, topology, threshold, i);
-        let d_max = (0..particles.len())
+        let local_d_max = (0..particles.len())
             .filter(|&i| coarse(i))
             .map(|i| particles.diameter(i))
             .fold(0.0_f64, f64::max);
+        let d_max = halo.reduce_max(local_d_max);
         if d_max > 0.0 {
+            self.gamma_is_pcm = false;
             match self.form {
                 DiffusionForm::Paper | DiffusionForm::Conservative => {
                     let tau = self.tau_for(d_max);
                     build_gamma(
                         particles,
                         topology,
+                        processor,
+                        halo,
                         tau,
                         coarse,
                         &mut self.reach,
                         &mut self.gamma,
+                        (&mut self.halo_local, &mut self.halo_remote),
                     );
                     self.last_substeps = diffuse(
                         topology,
+                        processor,
+                        halo,
                         &self.gamma,
                         self.form,
                         tau,
@@ -231,10 +303,13 @@ impl DiffusionVoidage {
                     )?;
                     self.last_tau = tau;
                 }
-                DiffusionForm::PerClass => self.per_class(particles, topology, fluid_fraction)?,
+                DiffusionForm::PerClass => {
+                    self.per_class(particles, topology, processor, halo, fluid_fraction)?;
+                }
             }
-        } else {
+        } else if !self.gamma_is_pcm {
             self.gamma.fill(GAMMA_PCM);
+            self.gamma_is_pcm = true;
         }
 
         let (clipped_volume, clipped_cells, max_solid_fraction) =
@@ -249,10 +324,10 @@ impl DiffusionVoidage {
         })
     }
 
-    /// Applies the diffusion of the last [`DiffusionVoidage::compute`] (same Gamma, tau and
-    /// operator; `perClass` uses `conservative` with the union region and the largest tau) to a
-    /// per-volume cell field, conserving sum_c V_c field_c. A no-op (returning 0) if the last
-    /// compute skipped the diffusion. Returns the number of sub-steps.
+    /// Applies the diffusion of the last compute (same Gamma, tau and operator; `perClass` uses
+    /// `conservative` with the union region and the largest tau) to a per-volume cell field,
+    /// conserving sum_c V_c field_c. A no-op (returning 0) if the last compute skipped the
+    /// diffusion. Returns the number of sub-steps. Serial.
     ///
     /// # Errors
     /// As [`smooth_field`]; [`CouplingError::LengthMismatch`] if `topology` is not the mesh of the
@@ -263,6 +338,29 @@ impl DiffusionVoidage {
         field: &mut [f64],
     ) -> Result<usize> {
         topology.validate()?;
+        self.smooth_one(topology, &ProcessorFaces::default(), &mut SerialHalo, field)
+    }
+
+    /// [`DiffusionVoidage::smooth_cell_field`] on one rank of a decomposed mesh (collective).
+    ///
+    /// # Errors
+    /// As [`DiffusionVoidage::smooth_cell_field`].
+    pub fn smooth_cell_field_on(
+        &mut self,
+        mesh: &DiffusionMesh,
+        halo: &mut dyn Halo,
+        field: &mut [f64],
+    ) -> Result<usize> {
+        self.smooth_one(&mesh.topology(), &mesh.processor(), halo, field)
+    }
+
+    fn smooth_one(
+        &mut self,
+        topology: &MeshTopology,
+        processor: &ProcessorFaces,
+        halo: &mut dyn Halo,
+        field: &mut [f64],
+    ) -> Result<usize> {
         check_len("field", topology.n_cells(), field.len())?;
         check_finite("field", field)?;
         if self.last_tau == 0.0 {
@@ -271,6 +369,8 @@ impl DiffusionVoidage {
         check_len("gamma", topology.n_cells(), self.gamma.len())?;
         diffuse(
             topology,
+            processor,
+            halo,
             &self.gamma,
             self.operator(),
             self.last_tau,
@@ -285,7 +385,7 @@ impl DiffusionVoidage {
     /// are diffused, then Us = (Ksl Us) / Ksl (0 where Ksl = 0). Conserves sum_c V_c Ksl_c and
     /// sum_c V_c Ksl_c Us_c, hence the total fluid momentum source for a uniform U; each new Us is
     /// a weighted mean of old ones (the update has non-negative coefficients). Returns the number
-    /// of sub-steps per field.
+    /// of sub-steps per field. Serial.
     ///
     /// # Errors
     /// As [`DiffusionVoidage::smooth_cell_field`]; [`CouplingError::InvalidValue`] for Ksl < 0.
@@ -296,6 +396,37 @@ impl DiffusionVoidage {
         us: &mut [[f64; 3]],
     ) -> Result<usize> {
         topology.validate()?;
+        self.smooth_exchange_impl(
+            topology,
+            &ProcessorFaces::default(),
+            &mut SerialHalo,
+            ksl,
+            us,
+        )
+    }
+
+    /// [`DiffusionVoidage::smooth_exchange`] on one rank of a decomposed mesh (collective).
+    ///
+    /// # Errors
+    /// As [`DiffusionVoidage::smooth_exchange`].
+    pub fn smooth_exchange_on(
+        &mut self,
+        mesh: &DiffusionMesh,
+        halo: &mut dyn Halo,
+        ksl: &mut [f64],
+        us: &mut [[f64; 3]],
+    ) -> Result<usize> {
+        self.smooth_exchange_impl(&mesh.topology(), &mesh.processor(), halo, ksl, us)
+    }
+
+    fn smooth_exchange_impl(
+        &mut self,
+        topology: &MeshTopology,
+        processor: &ProcessorFaces,
+        halo: &mut dyn Halo,
+        ksl: &mut [f64],
+        us: &mut [[f64; 3]],
+    ) -> Result<usize> {
         let n_cells = topology.n_cells();
         check_len("ksl", n_cells, ksl.len())?;
         check_len("us", n_cells, us.len())?;
@@ -313,7 +444,7 @@ impl DiffusionVoidage {
             return Ok(0);
         }
         check_len("gamma", n_cells, self.gamma.len())?;
-        self.size_for(n_cells, self.class_of.len());
+        self.size_for(n_cells, self.class_of.len(), processor.len());
         for ((m, &k), u) in self.momentum.iter_mut().zip(ksl.iter()).zip(us.iter()) {
             *m = [k * u[0], k * u[1], k * u[2]];
         }
@@ -321,6 +452,8 @@ impl DiffusionVoidage {
         let (tau, steps) = (self.last_tau, self.steps);
         let substeps = diffuse(
             topology,
+            processor,
+            halo,
             &self.gamma,
             op,
             tau,
@@ -334,6 +467,8 @@ impl DiffusionVoidage {
             }
             diffuse(
                 topology,
+                processor,
+                halo,
                 &self.gamma,
                 op,
                 tau,
@@ -345,10 +480,15 @@ impl DiffusionVoidage {
                 m[d] = *x;
             }
         }
+        // No division where Ksl = 0: OpenFOAM traps the NaN of 0 / 0 (FOAM_SIGFPE).
         for ((u, &k), m) in us.iter_mut().zip(ksl.iter()).zip(&self.momentum) {
-            let v = [m[0] / k, m[1] / k, m[2] / k];
-            *u = if k > 0.0 && v.iter().all(|c| c.is_finite()) {
-                v
+            *u = if k > 0.0 {
+                let v = [m[0] / k, m[1] / k, m[2] / k];
+                if v.iter().all(|c| c.is_finite()) {
+                    v
+                } else {
+                    [0.0; 3]
+                }
             } else {
                 [0.0; 3]
             };
@@ -371,9 +511,10 @@ impl DiffusionVoidage {
     }
 
     /// Sizes the scratch (allocates only when the mesh or particle count changes).
-    fn size_for(&mut self, n_cells: usize, n_particles: usize) {
+    fn size_for(&mut self, n_cells: usize, n_particles: usize, n_processor: usize) {
         if self.gamma.len() != n_cells {
             self.gamma.resize(n_cells, GAMMA_PCM);
+            self.gamma_is_pcm = false;
             self.reach.resize(n_cells, -1);
             self.class_field.resize(n_cells, 0.0);
             self.momentum.resize(n_cells, [0.0; 3]);
@@ -381,25 +522,33 @@ impl DiffusionVoidage {
         if self.class_of.len() != n_particles {
             self.class_of.resize(n_particles, usize::MAX);
         }
+        if self.halo_local.len() != n_processor {
+            self.halo_local.resize(n_processor, 0.0);
+            self.halo_remote.resize(n_processor, 0.0);
+        }
     }
 
     /// `perClass`: PCM for the fine classes plus one conservative diffusion per coarse class.
     /// `total` holds the PCM solid fraction of all particles on entry and the result on exit.
+    ///
+    /// The classes are found over all slots with a radius (the same list on every rank), in
+    /// order of first appearance; a class is coarse if any of its particles is coarse on any rank.
     fn per_class(
         &mut self,
         particles: &ParticleView,
         topology: &MeshTopology,
+        processor: &ProcessorFaces,
+        halo: &mut dyn Halo,
         total: &mut [f64],
     ) -> Result<()> {
         let threshold = self.size_ratio_threshold;
         let coarse = |i: usize| is_coarse(particles, topology, threshold, i);
         let n_cells = topology.n_cells();
 
-        // Classes in order of first appearance (deterministic).
         self.classes.clear();
         for i in 0..particles.len() {
             self.class_of[i] = usize::MAX;
-            if particles.cells[i] < 0 {
+            if particles.radii[i] <= 0.0 {
                 continue;
             }
             let d = particles.diameter(i);
@@ -422,12 +571,19 @@ impl DiffusionVoidage {
                 self.classes[k].coarse = true;
             }
         }
+        self.class_flags.clear();
+        self.class_flags
+            .extend(self.classes.iter().map(|c| f64::from(u8::from(c.coarse))));
+        halo.reduce_max_in_place(&mut self.class_flags);
+        for (c, &f) in self.classes.iter_mut().zip(&self.class_flags) {
+            c.coarse = f > 0.0;
+        }
 
         // Fine classes: PCM.
         total.fill(0.0);
         for i in 0..particles.len() {
             let k = self.class_of[i];
-            if k != usize::MAX && !self.classes[k].coarse {
+            if k != usize::MAX && !self.classes[k].coarse && particles.cells[i] >= 0 {
                 total[particles.cells[i] as usize] += particles.volume(i);
             }
         }
@@ -445,7 +601,7 @@ impl DiffusionVoidage {
             tau_max = tau_max.max(tau);
             self.class_field.fill(0.0);
             for i in 0..particles.len() {
-                if self.class_of[i] == k {
+                if self.class_of[i] == k && particles.cells[i] >= 0 {
                     self.class_field[particles.cells[i] as usize] += particles.volume(i);
                 }
             }
@@ -456,13 +612,18 @@ impl DiffusionVoidage {
             build_gamma(
                 particles,
                 topology,
+                processor,
+                halo,
                 tau,
                 |i| class_of[i] == k && coarse(i),
                 &mut self.reach,
                 &mut self.gamma,
+                (&mut self.halo_local, &mut self.halo_remote),
             );
             self.last_substeps += diffuse(
                 topology,
+                processor,
+                halo,
                 &self.gamma,
                 DiffusionForm::Conservative,
                 tau,
@@ -478,10 +639,13 @@ impl DiffusionVoidage {
         build_gamma(
             particles,
             topology,
+            processor,
+            halo,
             tau_max,
             coarse,
             &mut self.reach,
             &mut self.gamma,
+            (&mut self.halo_local, &mut self.halo_remote),
         );
         self.last_tau = tau_max;
         Ok(())
@@ -498,50 +662,86 @@ fn is_coarse(particles: &ParticleView, topology: &MeshTopology, threshold: f64, 
 
 /// Gamma = 1 within the layers of the selected particles' regions, 0.001 elsewhere.
 ///
-/// `reach[c]` = max over selected particles p of (layers_p - graph distance from host_p to c),
-/// relaxed over the faces until no value changes (at most max layers sweeps).
+/// `reach[c]` = max over selected particles p of (layers_p - graph distance from host_p to c)
+/// (-1: outside every region): the fixpoint of relaxing reach[n] >= reach[p] - 1 over the faces,
+/// found by alternating forward and backward face sweeps (two suffice on a structured mesh, as for
+/// a chamfer distance transform) and, in parallel, across the processor faces until no rank
+/// changes. The fixpoint is unique, so it does not depend on the decomposition. Collective.
+#[allow(clippy::too_many_arguments)]
 fn build_gamma(
     particles: &ParticleView,
     topology: &MeshTopology,
+    processor: &ProcessorFaces,
+    halo: &mut dyn Halo,
     tau: f64,
     selected: impl Fn(usize) -> bool,
     reach: &mut [i32],
     gamma: &mut [f64],
+    (local, remote): (&mut Vec<f64>, &mut Vec<f64>),
 ) {
-    let n_cells = topology.n_cells();
     let sigma = (2.0 * tau).sqrt();
-    let limit = i32::try_from(n_cells).unwrap_or(i32::MAX);
     reach.fill(-1);
-    let mut max_layers = 0;
+    let mut top = -1;
     for i in (0..particles.len()).filter(|&i| selected(i)) {
         let c = particles.cells[i] as usize;
-        let layers = (3.0_f64.sqrt() * REGION_SIGMAS * sigma / topology.cell_size[c]).ceil();
-        let layers = if layers < f64::from(limit) {
-            layers as i32
-        } else {
-            limit
-        };
+        let layers = (3.0_f64.sqrt() * REGION_SIGMAS * sigma / topology.cell_size[c])
+            .ceil()
+            .min(MAX_LAYERS) as i32;
         reach[c] = reach[c].max(layers);
-        max_layers = max_layers.max(layers);
+        top = top.max(layers);
     }
-    for _ in 0..max_layers {
+    loop {
+        if top >= 1 {
+            relax(topology, reach);
+        }
+        for (l, &c) in local.iter_mut().zip(processor.cells) {
+            *l = f64::from(reach[c as usize]);
+        }
+        halo.exchange(local, remote);
         let mut changed = false;
-        for f in 0..topology.n_faces() {
-            let (p, n) = (topology.owner[f] as usize, topology.neighbour[f] as usize);
-            if reach[p] - 1 > reach[n] {
-                reach[n] = reach[p] - 1;
-                changed = true;
-            } else if reach[n] - 1 > reach[p] {
-                reach[p] = reach[n] - 1;
+        for (&c, &r) in processor.cells.iter().zip(remote.iter()) {
+            let from_remote = r as i32 - 1;
+            let c = c as usize;
+            if from_remote > reach[c] {
+                reach[c] = from_remote;
+                top = top.max(from_remote);
                 changed = true;
             }
         }
-        if !changed {
+        if halo.reduce_max(f64::from(u8::from(changed))) == 0.0 {
             break;
         }
     }
     for (g, &r) in gamma.iter_mut().zip(reach.iter()) {
         *g = if r >= 0 { GAMMA_DIFFUSE } else { GAMMA_PCM };
+    }
+}
+
+/// Relaxes reach[n] >= reach[p] - 1 (both ways) over the internal faces until nothing changes.
+fn relax(topology: &MeshTopology, reach: &mut [i32]) {
+    let update = |f: usize, reach: &mut [i32]| {
+        let (p, n) = (topology.owner[f] as usize, topology.neighbour[f] as usize);
+        if reach[p] - 1 > reach[n] {
+            reach[n] = reach[p] - 1;
+            true
+        } else if reach[n] - 1 > reach[p] {
+            reach[p] = reach[n] - 1;
+            true
+        } else {
+            false
+        }
+    };
+    loop {
+        let mut changed = false;
+        for f in 0..topology.n_faces() {
+            changed |= update(f, reach);
+        }
+        for f in (0..topology.n_faces()).rev() {
+            changed |= update(f, reach);
+        }
+        if !changed {
+            break;
+        }
     }
 }
 
@@ -826,6 +1026,187 @@ mod tests {
             let mut field = vec![1.0; n];
             model.smooth_cell_field(&topo, &mut field).unwrap();
             assert!(field.iter().all(|&x| x.is_finite()));
+        }
+    }
+}
+
+/// A decomposed run (two ranks on threads, exchanging through a barrier) gives the serial field.
+#[cfg(test)]
+mod parallel_tests {
+    use super::*;
+    use crate::test_util::{BoxMesh, SplitMix64};
+    use std::sync::{Arc, Barrier, Mutex};
+
+    struct ThreadHalo {
+        rank: usize,
+        barrier: Arc<Barrier>,
+        slots: Arc<Mutex<[Vec<f64>; 2]>>,
+    }
+
+    impl ThreadHalo {
+        fn swap(&mut self, mine: &[f64]) -> Vec<f64> {
+            self.slots.lock().unwrap()[self.rank] = mine.to_vec();
+            self.barrier.wait();
+            let other = self.slots.lock().unwrap()[1 - self.rank].clone();
+            self.barrier.wait();
+            other
+        }
+    }
+
+    impl Halo for ThreadHalo {
+        fn exchange(&mut self, local: &[f64], remote: &mut [f64]) {
+            remote.copy_from_slice(&self.swap(local));
+        }
+        fn reduce_max(&mut self, x: f64) -> f64 {
+            x.max(self.swap(&[x])[0])
+        }
+        fn reduce_min(&mut self, x: f64) -> f64 {
+            x.min(self.swap(&[x])[0])
+        }
+        fn reduce_max_in_place(&mut self, values: &mut [f64]) {
+            let other = self.swap(values);
+            for (v, o) in values.iter_mut().zip(other) {
+                *v = v.max(o);
+            }
+        }
+    }
+
+    /// Rank `r` of the box split at i = split: (local mesh, global index of each local cell).
+    fn sub_mesh(m: &BoxMesh, split: usize, r: usize) -> (DiffusionMesh, Vec<usize>) {
+        let mine = |c: usize| usize::from(c % m.dims[0] >= split) == r;
+        let global: Vec<usize> = (0..m.volumes.len()).filter(|&c| mine(c)).collect();
+        let mut local = vec![-1_i32; m.volumes.len()];
+        for (l, &g) in global.iter().enumerate() {
+            local[g] = l as i32;
+        }
+        let (mut owner, mut neighbour, mut coeff) = (Vec::new(), Vec::new(), Vec::new());
+        let (mut proc_cells, mut proc_coeff) = (Vec::new(), Vec::new());
+        for f in 0..m.owner.len() {
+            let (p, n) = (m.owner[f] as usize, m.neighbour[f] as usize);
+            match (mine(p), mine(n)) {
+                (true, true) => {
+                    owner.push(local[p]);
+                    neighbour.push(local[n]);
+                    coeff.push(m.coefficient[f]);
+                }
+                (true, false) => {
+                    proc_cells.push(local[p]);
+                    proc_coeff.push(m.coefficient[f]);
+                }
+                (false, true) => {
+                    proc_cells.push(local[n]);
+                    proc_coeff.push(m.coefficient[f]);
+                }
+                (false, false) => {}
+            }
+        }
+        let vols: Vec<f64> = global.iter().map(|&g| m.volumes[g]).collect();
+        let sizes: Vec<f64> = global.iter().map(|&g| m.sizes[g]).collect();
+        let topo = MeshTopology::new(&owner, &neighbour, &coeff, &vols, &sizes).unwrap();
+        let procs = ProcessorFaces {
+            cells: &proc_cells,
+            coefficient: &proc_coeff,
+        };
+        (DiffusionMesh::new(&topo, &procs).unwrap(), global)
+    }
+
+    #[test]
+    fn two_ranks_give_the_serial_field() {
+        let m = BoxMesh::new(10, 6, 6, 0.01);
+        let mut rng = SplitMix64::new(21);
+        let mut pos = Vec::new();
+        let mut radii = Vec::new();
+        let mut cells = Vec::new();
+        for n in 0..80 {
+            let ijk = [
+                rng.below(10) as usize,
+                rng.below(6) as usize,
+                rng.below(6) as usize,
+            ];
+            let c = m.cell(ijk[0], ijk[1], ijk[2]);
+            pos.push(m.centres[c]);
+            radii.push(if n % 3 == 0 {
+                0.008
+            } else if n % 3 == 1 {
+                0.011
+            } else {
+                0.0005
+            });
+            cells.push(c as i32);
+        }
+        for form in [
+            DiffusionForm::Paper,
+            DiffusionForm::Conservative,
+            DiffusionForm::PerClass,
+        ] {
+            let view = ParticleView::new(&pos, &pos, &radii, &cells).unwrap();
+            let mut serial = DiffusionVoidage::new(0.05, 1.2, 0.2, 2, form).unwrap();
+            let mut alpha = vec![0.0; m.volumes.len()];
+            let mut pa = vec![0.0; pos.len()];
+            serial
+                .compute(&view, &m.topology(), &mut alpha, &mut pa)
+                .unwrap();
+            let mut ksl: Vec<f64> = (0..m.volumes.len()).map(|c| (c % 7) as f64).collect();
+            let mut us: Vec<[f64; 3]> = (0..m.volumes.len())
+                .map(|c| [c as f64, 1.0, -2.0])
+                .collect();
+            let (ksl0, us0) = (ksl.clone(), us.clone());
+            serial
+                .smooth_exchange(&m.topology(), &mut ksl, &mut us)
+                .unwrap();
+
+            let barrier = Arc::new(Barrier::new(2));
+            let slots = Arc::new(Mutex::new([Vec::new(), Vec::new()]));
+            let results: Vec<_> = std::thread::scope(|s| {
+                let handles: Vec<_> = (0..2)
+                    .map(|r| {
+                        let (mesh, global) = sub_mesh(&m, 4, r);
+                        let mut halo = ThreadHalo {
+                            rank: r,
+                            barrier: barrier.clone(),
+                            slots: slots.clone(),
+                        };
+                        let (pos, radii, cells) = (&pos, &radii, &cells);
+                        let n_all = m.volumes.len();
+                        let (ksl0, us0) = (&ksl0, &us0);
+                        s.spawn(move || {
+                            let mut index = vec![-1_i32; n_all];
+                            for (l, &g) in global.iter().enumerate() {
+                                index[g] = l as i32;
+                            }
+                            let local_cells: Vec<i32> =
+                                cells.iter().map(|&c| index[c as usize]).collect();
+                            let view = ParticleView::new(pos, pos, radii, &local_cells).unwrap();
+                            let mut model = DiffusionVoidage::new(0.05, 1.2, 0.2, 2, form).unwrap();
+                            let mut a = vec![0.0; global.len()];
+                            let mut pa = vec![0.0; pos.len()];
+                            model
+                                .compute_on(&view, &mesh, &mut halo, &mut a, &mut pa)
+                                .unwrap();
+                            let mut k: Vec<f64> = global.iter().map(|&g| ksl0[g]).collect();
+                            let mut u: Vec<[f64; 3]> = global.iter().map(|&g| us0[g]).collect();
+                            model
+                                .smooth_exchange_on(&mesh, &mut halo, &mut k, &mut u)
+                                .unwrap();
+                            (global, a, k, u)
+                        })
+                    })
+                    .collect();
+                handles.into_iter().map(|h| h.join().unwrap()).collect()
+            });
+            let mut max_diff = 0.0_f64;
+            for (global, a, k, u) in results {
+                for (l, &g) in global.iter().enumerate() {
+                    max_diff = max_diff.max((a[l] - alpha[g]).abs());
+                    max_diff = max_diff.max((k[l] - ksl[g]).abs() / 7.0);
+                    max_diff = max_diff.max((u[l][0] - us[g][0]).abs() / 360.0);
+                }
+            }
+            assert!(
+                max_diff < 1e-12,
+                "{form:?}: parallel differs from serial by {max_diff}"
+            );
+            assert!(serial.last_tau() > 0.0);
         }
     }
 }

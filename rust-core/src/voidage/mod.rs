@@ -4,10 +4,13 @@
 //! |---|---|---|
 //! | `centre` | [`CentreVoidage`] | particle-centroid method (PCM) |
 //! | `diffusion` | [`DiffusionVoidage`] | PCM smoothed by a pseudo-time diffusion (paper eq 13-15) |
+//! | `divided` | [`DividedVoidage`] | particle volume split over satellite points (CFDEM-style) |
 
 mod bounding;
 pub mod centre;
 pub mod diffusion;
+pub mod divided;
+pub mod halo;
 mod smoothing;
 
 pub use bounding::VoidageReport;
@@ -15,6 +18,8 @@ pub use centre::CentreVoidage;
 pub use diffusion::{
     smooth_field, DiffusionForm, DiffusionScratch, DiffusionVoidage, MeshTopology,
 };
+pub use divided::{DividedVoidage, SATELLITES};
+pub use halo::{DiffusionMesh, Halo, ProcessorFaces, SerialHalo};
 
 /// Dictionary names of the voidage models, sorted.
-pub const VALID_NAMES: &[&str] = &["centre", "diffusion"];
+pub const VALID_NAMES: &[&str] = &["centre", "diffusion", "divided"];

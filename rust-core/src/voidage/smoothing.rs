@@ -2,6 +2,7 @@
 //! (the operator behind paper eq 13-15), shared by [`DiffusionVoidage`](super::DiffusionVoidage)
 //! and by callers that smooth exchange fields with it.
 
+use super::halo::{Halo, ProcessorFaces, SerialHalo};
 use crate::error::{check_finite, check_len, CouplingError, Result};
 use crate::mesh::check_positive;
 
@@ -165,8 +166,17 @@ impl DiffusionForm {
 #[derive(Debug, Clone, Default)]
 pub struct DiffusionScratch {
     rate: Vec<f64>,
-    conductance: Vec<f64>,
+    /// (owner, neighbour, conductance) of each internal face, packed for the sub-step loop.
+    faces: Vec<(u32, u32, f64)>,
+    /// dtau / V_c.
+    step_over_volume: Vec<f64>,
+    /// Gamma_c a_c (`paper`).
+    weighted: Vec<f64>,
     diagonal: Vec<f64>,
+    processor_conductance: Vec<f64>,
+    processor_local: Vec<f64>,
+    processor_remote: Vec<f64>,
+    processor_gamma: Vec<f64>,
 }
 
 impl DiffusionScratch {
@@ -176,13 +186,21 @@ impl DiffusionScratch {
         Self::default()
     }
 
-    fn size_for(&mut self, n_cells: usize, n_faces: usize) {
+    fn size_for(&mut self, n_cells: usize, n_faces: usize, n_processor: usize) {
         if self.rate.len() != n_cells {
             self.rate.resize(n_cells, 0.0);
             self.diagonal.resize(n_cells, 0.0);
+            self.step_over_volume.resize(n_cells, 0.0);
+            self.weighted.resize(n_cells, 0.0);
         }
-        if self.conductance.len() != n_faces {
-            self.conductance.resize(n_faces, 0.0);
+        if self.faces.len() != n_faces {
+            self.faces.resize(n_faces, (0, 0, 0.0));
+        }
+        if self.processor_local.len() != n_processor {
+            self.processor_conductance.resize(n_processor, 0.0);
+            self.processor_local.resize(n_processor, 0.0);
+            self.processor_remote.resize(n_processor, 0.0);
+            self.processor_gamma.resize(n_processor, 0.0);
         }
     }
 }
@@ -242,12 +260,30 @@ pub fn smooth_field(
             valid: "[1, inf)",
         });
     }
-    diffuse(topology, gamma, form, tau, min_steps, field, scratch)
+    diffuse(
+        topology,
+        &ProcessorFaces::default(),
+        &mut SerialHalo,
+        gamma,
+        form,
+        tau,
+        min_steps,
+        field,
+        scratch,
+    )
 }
 
-/// [`smooth_field`] without the input checks (the caller has validated everything).
+/// [`smooth_field`] without the input checks (the caller has validated everything), on a rank
+/// of a decomposed mesh: the processor faces carry flux like internal faces, with the values on
+/// the other side from `halo` (one exchange for Gamma, one per sub-step for the field), and the
+/// stability limit is reduced over all ranks, so every rank takes the same sub-steps and the
+/// result equals the serial one to round-off. Collective: every rank calls it with the same
+/// `tau` and `min_steps`.
+#[allow(clippy::too_many_arguments)]
 pub(crate) fn diffuse(
     topology: &MeshTopology,
+    processor: &ProcessorFaces,
+    halo: &mut dyn Halo,
     gamma: &[f64],
     form: DiffusionForm,
     tau: f64,
@@ -257,26 +293,47 @@ pub(crate) fn diffuse(
 ) -> Result<usize> {
     let n_cells = topology.n_cells();
     let n_faces = topology.n_faces();
-    if tau == 0.0 || n_faces == 0 {
+    let n_processor = processor.len();
+    if tau == 0.0 {
         return Ok(0);
     }
-    scratch.size_for(n_cells, n_faces);
+    scratch.size_for(n_cells, n_faces, n_processor);
     let paper = form == DiffusionForm::Paper;
+    let harmonic = |a: f64, b: f64| 2.0 * a * b / (a + b);
+
+    // Gamma on the other side of the processor faces.
+    for (l, &c) in scratch.processor_local.iter_mut().zip(processor.cells) {
+        *l = gamma[c as usize];
+    }
+    halo.exchange(&scratch.processor_local, &mut scratch.processor_gamma);
 
     // Face conductances and the per-cell diagonal of the explicit update.
     scratch.diagonal.fill(0.0);
     for f in 0..n_faces {
         let (p, n) = topology.cells_of(f);
         let c = topology.face_coefficient[f];
+        // Cell indices fit u32: they come from i32 values checked to be >= 0.
         if paper {
-            scratch.conductance[f] = c;
+            scratch.faces[f] = (p as u32, n as u32, c);
             scratch.diagonal[p] += c * gamma[p];
             scratch.diagonal[n] += c * gamma[n];
         } else {
-            let g = 2.0 * gamma[p] * gamma[n] / (gamma[p] + gamma[n]);
-            scratch.conductance[f] = c * g;
+            let g = harmonic(gamma[p], gamma[n]);
+            scratch.faces[f] = (p as u32, n as u32, c * g);
             scratch.diagonal[p] += c * g;
             scratch.diagonal[n] += c * g;
+        }
+    }
+    for i in 0..n_processor {
+        let p = processor.cells[i] as usize;
+        let c = processor.coefficient[i];
+        if paper {
+            scratch.processor_conductance[i] = c;
+            scratch.diagonal[p] += c * gamma[p];
+        } else {
+            let g = harmonic(gamma[p], scratch.processor_gamma[i]);
+            scratch.processor_conductance[i] = c * g;
+            scratch.diagonal[p] += c * g;
         }
     }
     let mut dtau_max = f64::INFINITY;
@@ -285,8 +342,9 @@ pub(crate) fn diffuse(
             dtau_max = dtau_max.min(STABILITY_SAFETY * v / d);
         }
     }
+    let dtau_max = halo.reduce_min(dtau_max);
     if !dtau_max.is_finite() {
-        return Ok(0); // all faces have zero coefficient
+        return Ok(0); // no face with a non-zero coefficient on any rank
     }
     let needed = (tau / dtau_max).ceil();
     if needed > MAX_SUBSTEPS as f64 {
@@ -303,26 +361,61 @@ pub(crate) fn diffuse(
         });
     }
     let dtau = tau / steps as f64;
+    for (s, &v) in scratch
+        .step_over_volume
+        .iter_mut()
+        .zip(topology.cell_volumes)
+    {
+        *s = dtau / v;
+    }
 
+    let DiffusionScratch {
+        rate,
+        faces,
+        step_over_volume,
+        weighted,
+        processor_conductance,
+        processor_local,
+        processor_remote,
+        processor_gamma,
+        ..
+    } = scratch;
+    rate.fill(0.0);
     for _ in 0..steps {
-        scratch.rate.fill(0.0);
-        for f in 0..n_faces {
-            let (p, n) = topology.cells_of(f);
-            let k = scratch.conductance[f];
-            let flux = if paper {
-                k * (gamma[n] * field[n] - gamma[p] * field[p])
-            } else {
-                k * (field[n] - field[p])
-            };
-            scratch.rate[p] += flux;
-            scratch.rate[n] -= flux;
+        // The face flux is k (s_N - s_P) with s = Gamma a (`paper`) or s = a.
+        if paper {
+            for ((w, &g), &a) in weighted.iter_mut().zip(gamma).zip(field.iter()) {
+                *w = g * a;
+            }
         }
-        for ((a, &r), &v) in field
+        let source: &[f64] = if paper { weighted } else { field };
+        for &(p, n, k) in faces.iter() {
+            let (p, n) = (p as usize, n as usize);
+            let flux = k * (source[n] - source[p]);
+            rate[p] += flux;
+            rate[n] -= flux;
+        }
+        for (l, &c) in processor_local.iter_mut().zip(processor.cells) {
+            *l = field[c as usize];
+        }
+        halo.exchange(processor_local, processor_remote);
+        for i in 0..n_processor {
+            let p = processor.cells[i] as usize;
+            let k = processor_conductance[i];
+            let remote = processor_remote[i];
+            rate[p] += if paper {
+                k * (processor_gamma[i] * remote - gamma[p] * field[p])
+            } else {
+                k * (remote - field[p])
+            };
+        }
+        for ((a, r), &s) in field
             .iter_mut()
-            .zip(&scratch.rate)
-            .zip(topology.cell_volumes)
+            .zip(rate.iter_mut())
+            .zip(step_over_volume.iter())
         {
-            *a += dtau * r / v;
+            *a += *r * s;
+            *r = 0.0;
         }
     }
     Ok(steps)

@@ -1,0 +1,67 @@
+/*---------------------------------------------------------------------------*\
+Class
+    Foam::interpolationModels::sizeWeighted
+
+Description
+    Size-weighted interpolation of Zhang et al. (2023), eq 16-17: the cells
+    whose centres lie inside the particle sphere, |x_p - x_i| <= r_p, get
+    the weights w_i = (1/|x_p - x_i|) / sum_j (1/|x_p - x_j|) and
+    u(x_p) = sum_i w_i u_i. A particle smaller than the cells (no centre
+    inside) takes its host-cell value; a centre within 1e-12 r_p of x_p is
+    taken alone (no 1/0). The cell centres are indexed once per mesh
+    (uniform bucket grid, Rust CellCentreIndex).
+
+    Parallel: every rank sums over its own cell centres inside every
+    particle's sphere (particles whose sphere misses the rank's bounding box
+    cost one box test), the sums are added over the ranks (one
+    listCombineGather/Scatter of 8 values per particle slot), and the host
+    rank divides. Centres on the other side of a processor boundary are so
+    included exactly: -np N gives the serial values to round-off.
+
+Usage
+    \verbatim
+    interpolationModel sizeWeighted;
+    \endverbatim
+
+SourceFiles
+    sizeWeighted.C
+
+\*---------------------------------------------------------------------------*/
+
+#ifndef interpolationModels_sizeWeighted_H
+#define interpolationModels_sizeWeighted_H
+
+#include "interpolationModel.H"
+
+namespace Foam
+{
+namespace interpolationModels
+{
+
+class sizeWeighted
+:
+    public interpolationModel
+{
+    rust::Box<coupling::SizeWeightedInterpolation> model_;
+
+    //- Partial sums, size_weighted_partial_width() per slot
+    scalarField partial_;
+
+public:
+
+    TypeName("sizeWeighted");
+
+    sizeWeighted(const dictionary& couplingDict, const fvMesh& mesh);
+
+    void interpolate
+    (
+        const volVectorField& field,
+        const particleSlots& particles,
+        rust::Slice<double> out
+    ) override;
+};
+
+} // End namespace interpolationModels
+} // End namespace Foam
+
+#endif

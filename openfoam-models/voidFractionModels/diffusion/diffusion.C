@@ -1,0 +1,250 @@
+#include "diffusion.H"
+#include "modelSelection.H"
+#include "addToRunTimeSelectionTable.H"
+#include "surfaceFields.H"
+#include "processorFvPatch.H"
+#include "processorCyclicFvPatch.H"
+#include "calculatedFvPatchFields.H"
+#include "Pstream.H"
+#include "ops.H"
+
+namespace Foam
+{
+namespace voidFractionModels
+{
+    defineTypeNameAndDebug(diffusion, 0);
+    addToRunTimeSelectionTable(voidFractionModel, diffusion, dictionary);
+}
+}
+
+
+namespace
+{
+    using namespace Foam;
+
+    //- Default kernel bandwidth b/d (docs/voidage-accuracy.md): of 0.5, 0.75, 1, 1.5, 2 the
+    //  smallest that keeps alpha_p <= 0.74 at solid fraction 0.5 for every d/h in [1, 3]
+    //  (b = 1 reaches 0.97 at d/h = 1); it cuts PCM's RMS deviation from the nominal fraction
+    //  at d/h = 2 by a factor of 20 or more.
+    const scalar defaultBandwidth = 1.5;
+
+    void checkKeywords(const dictionary& props, const wordList& valid)
+    {
+        for (const word& key : props.toc())
+        {
+            if (!valid.found(key))
+            {
+                FatalIOErrorInFunction(props)
+                    << "Unknown keyword '" << key << "' in " << props.name() << nl
+                    << "Valid keywords are: " << valid << exit(FatalIOError);
+            }
+        }
+    }
+
+    bool isDiffusionPatch(const fvPatch& p)
+    {
+        return isA<processorFvPatch>(p) && !isA<processorCyclicFvPatch>(p);
+    }
+
+    rust::Box<coupling::Voidage> makeDiffusion
+    (
+        const dictionary& props,
+        const fvMesh& mesh,
+        const labelList& procPatches
+    )
+    {
+        checkKeywords
+        (
+            props,
+            {"alphaMin", "bandwidth", "sizeRatioThreshold", "diffusionSteps", "form", "smoothExchange"}
+        );
+        const scalar alphaMin = props.get<scalar>("alphaMin");
+        const scalar bandwidth = props.getOrDefault<scalar>("bandwidth", defaultBandwidth);
+        const scalar threshold = props.getOrDefault<scalar>("sizeRatioThreshold", 0.2);
+        const label steps = props.getOrDefault<label>("diffusionSteps", 1);
+        const word form = props.getOrDefault<word>("form", "paper");
+        const wordList forms{"paper", "conservative", "perClass"};
+        if (!forms.found(form))
+        {
+            unknownModel(props, "form", form, forms);
+        }
+
+        // Internal faces: |S_f|/|d_PN| (deltaCoeffs = 1/|d_PN|).
+        const scalarField coeff
+        (
+            mesh.magSf().primitiveField()*mesh.deltaCoeffs().primitiveField()
+        );
+        const scalarField size(pow(mesh.V().field(), 1.0/3.0));
+
+        // Processor faces in patch order; coupled deltaCoeffs are 1/|cell-to-cell|.
+        label nProc = 0;
+        for (const label patchi : procPatches) nProc += mesh.boundary()[patchi].size();
+        labelList procCells(nProc);
+        scalarField procCoeff(nProc);
+        label i = 0;
+        for (const label patchi : procPatches)
+        {
+            const fvPatch& p = mesh.boundary()[patchi];
+            const labelUList& fc = p.faceCells();
+            const scalarField pc(p.magSf()*p.deltaCoeffs());
+            forAll(fc, k)
+            {
+                procCells[i] = fc[k];
+                procCoeff[i] = pc[k];
+                ++i;
+            }
+        }
+
+        return checkedSetup(props, [&]
+        {
+            return coupling::new_diffusion_voidage
+            (
+                alphaMin, bandwidth, threshold, steps, form,
+                {mesh.owner().cdata(), size_t(mesh.owner().size())},
+                {mesh.neighbour().cdata(), size_t(mesh.neighbour().size())},
+                flat(coeff), flat(mesh.V().field()), flat(size),
+                {procCells.cdata(), size_t(procCells.size())}, flat(procCoeff)
+            );
+        });
+    }
+
+    labelList diffusionPatches(const fvMesh& mesh)
+    {
+        DynamicList<label> patches;
+        forAll(mesh.boundary(), patchi)
+        {
+            if (isDiffusionPatch(mesh.boundary()[patchi])) patches.append(patchi);
+        }
+        return labelList(std::move(patches));
+    }
+}
+
+
+Foam::voidFractionModels::foamHaloExchange::foamHaloExchange(const fvMesh& mesh)
+:
+    mesh_(mesh),
+    patches_(diffusionPatches(mesh)),
+    field_
+    (
+        IOobject
+        (
+            "diffusionHalo",
+            mesh.time().timeName(),
+            mesh,
+            IOobject::NO_READ,
+            IOobject::NO_WRITE,
+            false
+        ),
+        mesh,
+        dimensionedScalar("zero", dimless, Zero),
+        calculatedFvPatchScalarField::typeName
+    )
+{}
+
+
+void Foam::voidFractionModels::foamHaloExchange::exchange
+(
+    rust::Slice<const double> local,
+    rust::Slice<double> remote
+)
+{
+    if (!Pstream::parRun()) return;
+
+    scalarField& internal = field_.primitiveFieldRef();
+    label i = 0;
+    for (const label patchi : patches_)
+    {
+        const labelUList& fc = mesh_.boundary()[patchi].faceCells();
+        forAll(fc, k) internal[fc[k]] = local[i + k];
+        i += fc.size();
+    }
+    // Every rank evaluates its processor patches: each receives the other side's cell values.
+    field_.correctBoundaryConditions();
+    i = 0;
+    for (const label patchi : patches_)
+    {
+        const fvPatchScalarField& pf = field_.boundaryField()[patchi];
+        forAll(pf, k) remote[i + k] = pf[k];
+        i += pf.size();
+    }
+}
+
+
+double Foam::voidFractionModels::foamHaloExchange::reduce_max(double x)
+{
+    scalar v = x;
+    reduce(v, maxOp<scalar>());
+    return v;
+}
+
+
+double Foam::voidFractionModels::foamHaloExchange::reduce_min(double x)
+{
+    scalar v = x;
+    reduce(v, minOp<scalar>());
+    return v;
+}
+
+
+void Foam::voidFractionModels::foamHaloExchange::reduce_max_in_place(rust::Slice<double> values)
+{
+    if (!Pstream::parRun()) return;
+    list_.setSize(label(values.size()));
+    forAll(list_, k) list_[k] = values[k];
+    Pstream::listCombineGather(list_, maxEqOp<scalar>());
+    Pstream::listCombineScatter(list_);
+    forAll(list_, k) values[k] = list_[k];
+}
+
+
+Foam::voidFractionModels::diffusion::diffusion
+(
+    const dictionary& couplingDict,
+    const fvMesh& mesh
+)
+:
+    voidFractionModel(mesh),
+    halo_(mesh),
+    model_(makeDiffusion(couplingDict.subDict("diffusionProps"), mesh, halo_.patches())),
+    smoothExchange_(couplingDict.subDict("diffusionProps").getOrDefault<bool>("smoothExchange", false))
+{}
+
+
+Foam::voidageTotals Foam::voidFractionModels::diffusion::compute
+(
+    const particleSlots& particles,
+    volScalarField& voidfraction,
+    scalarField& particleVoidfraction
+)
+{
+    const voidageTotals totals = checkedStep("diffusion voidage", [&]
+    {
+        return model_->compute_on_mesh
+        (
+            particles.positionSlice(), particles.radiusSlice(), particles.cellSlice(),
+            halo_,
+            flatMutable(voidfraction.primitiveFieldRef()), flatMutable(particleVoidfraction)
+        );
+    });
+    voidfraction.correctBoundaryConditions();
+    return totals;
+}
+
+
+void Foam::voidFractionModels::diffusion::smoothExchange
+(
+    volScalarField& Ksl,
+    volVectorField& Us
+)
+{
+    if (!smoothExchange_) return;
+    checkedStep("diffusion smoothExchange", [&]
+    {
+        return model_->smooth_exchange
+        (
+            halo_, flatMutable(Ksl.primitiveFieldRef()), flatMutable(Us.primitiveFieldRef())
+        );
+    });
+    Ksl.correctBoundaryConditions();
+    Us.correctBoundaryConditions();
+}

@@ -1,0 +1,260 @@
+//! The per-step path allocates nothing after warm-up (issue 5 item 3).
+//!
+//! A counting global allocator, local to this test binary, counts allocations (and
+//! reallocations) made by the current thread only, so the other tests of this binary running in
+//! parallel do not disturb the count. Each per-step call is warmed up once (the models size their
+//! scratch on first use), then called again on the same scene and on a second scene of the same
+//! size with other particle positions, and must not allocate.
+
+mod common;
+
+use std::alloc::{GlobalAlloc, Layout, System};
+use std::cell::Cell;
+
+use common::{random_cloud, satellite_cells, BoxMesh, SplitMix64};
+use coupling_core::diagnostics;
+use coupling_core::forces::VirtualMass;
+use coupling_core::particles::sphere_volume;
+use coupling_core::{
+    cell_value_scalar, cell_value_vector, compute_forces, exchange_fields, fluid_momentum_source,
+    CellCentreIndex, CentreVoidage, DiffusionForm, DiffusionVoidage, DividedVoidage, ErgunWenYu,
+    FluidAtParticles, FluidProperties, ForceModel, ForceOutputs, SizeWeighted,
+};
+
+struct Counting;
+
+thread_local! {
+    static ALLOCATIONS: Cell<usize> = const { Cell::new(0) };
+}
+
+unsafe impl GlobalAlloc for Counting {
+    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
+        ALLOCATIONS.with(|c| c.set(c.get() + 1));
+        unsafe { System.alloc(layout) }
+    }
+
+    unsafe fn alloc_zeroed(&self, layout: Layout) -> *mut u8 {
+        ALLOCATIONS.with(|c| c.set(c.get() + 1));
+        unsafe { System.alloc_zeroed(layout) }
+    }
+
+    unsafe fn realloc(&self, ptr: *mut u8, layout: Layout, new_size: usize) -> *mut u8 {
+        ALLOCATIONS.with(|c| c.set(c.get() + 1));
+        unsafe { System.realloc(ptr, layout, new_size) }
+    }
+
+    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
+        unsafe { System.dealloc(ptr, layout) }
+    }
+}
+
+#[global_allocator]
+static GLOBAL: Counting = Counting;
+
+/// Allocations made by this thread while running `f`.
+fn allocations_in<R>(f: impl FnOnce() -> R) -> (usize, R) {
+    let before = ALLOCATIONS.with(Cell::get);
+    let r = f();
+    (ALLOCATIONS.with(Cell::get) - before, r)
+}
+
+/// Asserts that `step` allocates nothing on its second and later calls.
+fn assert_steady_state_allocation_free<R: std::fmt::Debug>(
+    what: &str,
+    mut step: impl FnMut(usize) -> R,
+) {
+    let _warm = step(0);
+    for call in 1..4 {
+        let (n, r) = allocations_in(|| step(call));
+        assert_eq!(
+            n, 0,
+            "{what}: call {call} allocated {n} times (result {r:?})"
+        );
+    }
+}
+
+/// The counter sees this thread's allocations (guards against a test that passes because the
+/// allocator is not installed).
+#[test]
+fn counter_sees_allocations() {
+    let (n, v) = allocations_in(|| vec![1u8; 100]);
+    assert!(n >= 1);
+    drop(v);
+}
+
+struct Scene {
+    mesh: BoxMesh,
+    clouds: [common::Cloud; 2],
+}
+
+fn scene() -> Scene {
+    let mesh = BoxMesh::cubic([12, 10, 8], 0.01);
+    let mut rng = SplitMix64::new(42);
+    // Binary mixture: every 10th particle coarse (d / h = 2), the rest fine (d / h = 0.5).
+    let a = random_cloud(&mesh, 2000, 0.5, 2.0, 10, &mut rng);
+    let mut b = random_cloud(&mesh, 2000, 0.5, 2.0, 10, &mut rng);
+    b.cells[7] = -1; // one particle leaves this rank
+    Scene {
+        mesh,
+        clouds: [a, b],
+    }
+}
+
+#[test]
+fn voidage_models_allocate_nothing_per_step() {
+    let s = scene();
+    let nc = s.mesh.n_cells();
+    let n = s.clouds[0].len();
+    let (mut alpha, mut pa) = (vec![0.0; nc], vec![0.0; n]);
+
+    let centre = CentreVoidage::new(0.3).unwrap();
+    let mesh = s.mesh.view();
+    assert_steady_state_allocation_free("CentreVoidage::compute", |call| {
+        let p = s.clouds[call % 2].view();
+        centre.compute(&p, &mesh, &mut alpha, &mut pa).unwrap()
+    });
+
+    let divided = DividedVoidage::new(0.3).unwrap();
+    let sat = [0, 1].map(|k| satellite_cells(&divided, &s.mesh, &s.clouds[k]));
+    assert_steady_state_allocation_free("DividedVoidage::compute", |call| {
+        let p = s.clouds[call % 2].view();
+        divided
+            .compute(
+                &p,
+                &s.mesh.volumes,
+                &sat[call % 2],
+                &[],
+                &mut alpha,
+                &mut pa,
+            )
+            .unwrap()
+    });
+
+    let topo = s.mesh.topology();
+    for form in [
+        DiffusionForm::Paper,
+        DiffusionForm::Conservative,
+        DiffusionForm::PerClass,
+    ] {
+        for steps in [1, 5] {
+            let mut model = DiffusionVoidage::new(0.3, 1.0, 0.2, steps, form).unwrap();
+            assert_steady_state_allocation_free(
+                &format!("DiffusionVoidage::compute ({}, {steps} steps)", form.name()),
+                |call| {
+                    let p = s.clouds[call % 2].view();
+                    let rep = model.compute(&p, &topo, &mut alpha, &mut pa).unwrap();
+                    (rep.located, model.last_substeps())
+                },
+            );
+            let mut ksl = vec![1.0; nc];
+            let mut us = vec![[0.1; 3]; nc];
+            assert_steady_state_allocation_free(
+                &format!("DiffusionVoidage::smooth_exchange ({})", form.name()),
+                |_| model.smooth_exchange(&topo, &mut ksl, &mut us).unwrap(),
+            );
+        }
+    }
+}
+
+#[test]
+fn interpolation_forces_exchange_and_diagnostics_allocate_nothing_per_step() {
+    let s = scene();
+    let nc = s.mesh.n_cells();
+    let n = s.clouds[0].len();
+    let mut rng = SplitMix64::new(7);
+    let u_cell: Vec<[f64; 3]> = (0..nc).map(|_| rng.vec3(-1.0, 1.0)).collect();
+    let alpha_cell: Vec<f64> = (0..nc).map(|_| rng.range(0.4, 1.0)).collect();
+    let grad_p_cell: Vec<[f64; 3]> = (0..nc).map(|_| rng.vec3(-100.0, 100.0)).collect();
+    let dudt_cell: Vec<[f64; 3]> = (0..nc).map(|_| rng.vec3(-1.0, 1.0)).collect();
+    let index = CellCentreIndex::new(&s.mesh.centres).unwrap();
+
+    let mut u = vec![[0.0; 3]; n];
+    let mut alpha = vec![0.0; n];
+    let mut grad_p = vec![[0.0; 3]; n];
+    let mut dudt = vec![[0.0; 3]; n];
+    assert_steady_state_allocation_free("cell_value_vector", |call| {
+        cell_value_vector(&s.clouds[call % 2].cells, &u_cell, &mut u).unwrap()
+    });
+    assert_steady_state_allocation_free("cell_value_scalar", |call| {
+        cell_value_scalar(&s.clouds[call % 2].cells, &alpha_cell, &mut alpha).unwrap()
+    });
+    assert_steady_state_allocation_free("SizeWeighted::interpolate_vector", |call| {
+        let p = s.clouds[call % 2].view();
+        SizeWeighted::interpolate_vector(&p, &index, &u_cell, &mut u).unwrap()
+    });
+    assert_steady_state_allocation_free("SizeWeighted::interpolate_scalar", |call| {
+        let p = s.clouds[call % 2].view();
+        SizeWeighted::interpolate_scalar(&p, &index, &alpha_cell, &mut alpha).unwrap()
+    });
+    let mut weights = Vec::with_capacity(64);
+    assert_steady_state_allocation_free("SizeWeighted::weights (reused Vec)", |call| {
+        SizeWeighted::weights(&index, s.clouds[0].positions[call], 0.01, &mut weights).unwrap();
+        weights.len()
+    });
+
+    // Inputs for the forces: cloud 0 by cell value; after the loop the buffers hold cloud 1's.
+    let p0 = s.clouds[0].view();
+    cell_value_vector(p0.cells, &u_cell, &mut u).unwrap();
+    cell_value_scalar(p0.cells, &alpha_cell, &mut alpha).unwrap();
+    cell_value_vector(p0.cells, &grad_p_cell, &mut grad_p).unwrap();
+    cell_value_vector(p0.cells, &dudt_cell, &mut dudt).unwrap();
+    let fluid = FluidProperties::new(1000.0, 1e-6).unwrap();
+    let mut models = vec![
+        ForceModel::ErgunWenYuDrag(ErgunWenYu::default()),
+        ForceModel::PressureGradient,
+        ForceModel::Archimedes {
+            gravity: [0.0, 0.0, -9.81],
+        },
+        ForceModel::VirtualMass(VirtualMass::default()),
+    ];
+    let (mut total, mut drag, mut k, mut fe) = (
+        vec![[0.0; 3]; n],
+        vec![[0.0; 3]; n],
+        vec![0.0; n],
+        vec![[0.0; 3]; n],
+    );
+    let at = FluidAtParticles {
+        velocity: &u,
+        fluid_fraction: &alpha,
+        pressure_gradient: &grad_p,
+        fluid_acceleration: &dudt,
+    };
+    assert_steady_state_allocation_free("compute_forces (all four models)", |call| {
+        let mut out = ForceOutputs {
+            total: &mut total,
+            drag: &mut drag,
+            drag_coefficient: &mut k,
+            exchange_explicit: &mut fe,
+        };
+        compute_forces(
+            &mut models,
+            &fluid,
+            &s.clouds[call % 2].view(),
+            &at,
+            1e-3,
+            &mut out,
+        )
+        .unwrap()
+    });
+
+    let mesh = s.mesh.view();
+    let (mut ksl, mut us, mut ex) = (vec![0.0; nc], vec![[0.0; 3]; nc], vec![[0.0; 3]; nc]);
+    assert_steady_state_allocation_free("exchange_fields", |call| {
+        let p = s.clouds[call % 2].view();
+        exchange_fields(&p, &mesh, &k, &fe, &mut ksl, &mut us, &mut ex).unwrap()
+    });
+    assert_steady_state_allocation_free("fluid_momentum_source", |_| {
+        fluid_momentum_source(&mesh, &ksl, &us, &u_cell, &ex).unwrap()
+    });
+
+    let volumes: Vec<f64> = s.clouds[0]
+        .radii
+        .iter()
+        .map(|&r| sphere_volume(r))
+        .collect();
+    let rho_p = vec![2500.0; n];
+    let selected: Vec<bool> = (0..n).map(|i| i % 10 == 0).collect();
+    assert_steady_state_allocation_free("diagnostics::sigma", |_| {
+        diagnostics::sigma(&total, &volumes, &rho_p, 1000.0, 9.81, &selected).unwrap()
+    });
+}
