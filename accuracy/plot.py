@@ -9,7 +9,7 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 
 rows = list(csv.DictReader(open(sys.argv[1])))
-fig, axes = plt.subplots(1, 2, figsize=(11, 4.5), sharey=False)
+fig, axes = plt.subplots(1, 2, figsize=(11, 5.2), sharey=False)
 for ax, phi in zip(axes, ("0.3", "0.5")):
     for ratio, marker in (("1", "o"), ("2", "s"), ("3", "^")):
         sel = [r for r in rows if r["phi"] == phi and r["ratio"] == ratio]
@@ -27,6 +27,7 @@ for ax, phi in zip(axes, ("0.3", "0.5")):
     ax.set_ylabel("RMS deviation from nominal solid fraction (interior cells)")
     ax.set_title(f"solid fraction {phi}")
     ax.grid(True, which="both", alpha=0.3)
-axes[1].legend(fontsize=7, ncol=2)
-fig.tight_layout()
+handles, labels = axes[1].get_legend_handles_labels()
+fig.legend(handles, labels, loc="lower center", ncol=4, fontsize=7, frameon=False)
+fig.tight_layout(rect=(0, 0.12, 1, 1))
 fig.savefig(sys.argv[2], dpi=110)

@@ -134,3 +134,23 @@ def test_all_particles_outside_the_mesh_is_refused(bed_copy):
     run(["transformPoints", "-translate", "(0 0 1)"], cwd=cfd)
     out = refused(bed_copy)
     assert re.search(r"None of the \d+ particles lies inside the CFD mesh", out), out[-3000:]
+
+
+@pytest.mark.parametrize(
+    "props,expected",
+    [
+        ("alphaMin 0.3; bandwidth -1;", [r"bandwidth", r"-1"]),
+        ("alphaMin 0.3; diffusionSteps 0;", [r"diffusionSteps", r"\b0\b"]),
+        ("alphaMin 0.3; sizeRatioThreshold 11;", [r"sizeRatioThreshold", r"11", r"\(0, 10\]"]),
+        ("alphaMin 0.3; form implicit;", [r"form", r"implicit", r"paper", r"conservative", r"perClass"]),
+        ("alphaMin 0.3; bandwith 2;", [r"bandwith"]),
+        ("bandwidth 2;", [r"alphaMin", r"diffusionProps"]),
+    ],
+)
+def test_bad_diffusion_keyword_is_refused(bed_copy, props, expected):
+    edit(bed_copy / "CFD" / COUPLING, r"^voidFractionModel\s+\w+;",
+         f"voidFractionModel diffusion;\ndiffusionProps {{ {props} }}")
+    out = refused(bed_copy)
+    assert "diffusionProps" in out, out[-3000:]
+    for text in expected:
+        assert re.search(text, out), f"{text!r} not in the message:\n{out[-3000:]}"

@@ -98,7 +98,7 @@ impl Settings {
         if self.quick {
             3
         } else {
-            7
+            9
         }
     }
 }
@@ -537,7 +537,7 @@ fn run(s: &Settings) -> std::result::Result<(), Box<dyn std::error::Error>> {
     }
 
     // Cost at the size, interleaving the models; and with no coarse particle.
-    let reps = if s.quick { 7 } else { 21 };
+    let reps = if s.quick { 9 } else { 31 };
     let mut timing = Vec::new();
     for (ratio, models) in [
         (

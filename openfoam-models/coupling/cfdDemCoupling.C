@@ -280,6 +280,9 @@ void Foam::cfdDemCoupling::evolve
     });
     Ksl.correctBoundaryConditions();
     Us.correctBoundaryConditions();
+    // Models that spread the particle volume spread the exchange fields too when asked
+    // (diffusion smoothExchange yes); collective, so every rank calls it.
+    voidage_->smoothExchange(Ksl, Us);
     explicitSource.correctBoundaryConditions();
     const std::array<double, 3> momentum = checkedStep("momentum balance", [&]
     {

@@ -158,6 +158,9 @@ impl Meta {
             substeps,
             basis,
         };
+        if !selected(&format!("{}/{}", e.group, e.id)) {
+            return; // filtered out: criterion did not run it, keep its earlier metadata
+        }
         let Some(dir) = criterion_dir() else {
             eprintln!("kernels: cannot locate target/criterion; metadata not written");
             return;
@@ -188,6 +191,25 @@ impl Meta {
             eprintln!("kernels: cannot write {}: {err}", path.display());
         }
     }
+}
+
+/// `true` unless a criterion filter (the first argument that is not a flag) excludes `id`.
+/// Criterion treats the filter as a regex; a substring test covers the plain names used here.
+fn selected(id: &str) -> bool {
+    let mut args = std::env::args().skip(1);
+    let mut filter = None;
+    while let Some(a) = args.next() {
+        if a == "--bench" || a == "--quick" || a == "--exact" {
+            continue;
+        }
+        if a.starts_with("--") {
+            args.next(); // an option with a value (e.g. --sample-size 10)
+            continue;
+        }
+        filter = Some(a);
+        break;
+    }
+    filter.is_none_or(|f| id.contains(&f))
 }
 
 fn esc(s: &str) -> String {
@@ -481,6 +503,67 @@ fn grid(c: &mut Criterion, meta: &mut Meta) {
                 "cell_value_drag", &bid, np, nc, 472.0, 0.0, 148.0 * npf + 32.0 * ncf, 0,
                 "cell_value_vector(u) 80 + cell_value_scalar(alpha) 32 + compute_forces([ErgunWenYuDrag]) 360",
             );
+
+            // The same two interpolations with the particles sorted by host cell (what a
+            // per-step sort would buy: streaming instead of random access to the cell data).
+            let mut order: Vec<usize> = (0..np).collect();
+            order.sort_by_key(|&i| cl.cells[i]);
+            let sorted = cl.permuted(&order);
+            let ps = sorted.view();
+            let mut g = c.benchmark_group("size_weighted_sorted");
+            g.throughput(Throughput::Elements(np as u64));
+            g.bench_function(BenchmarkId::from_parameter(&bid), |b| {
+                b.iter(|| {
+                    SizeWeighted::interpolate_vector(&ps, &index, &f.u, &mut u).unwrap();
+                    black_box(&u);
+                });
+            });
+            g.finish();
+            meta.add(
+                "size_weighted_sorted",
+                &bid,
+                np,
+                nc,
+                sw_bytes,
+                24.0,
+                64.0 * npf + 80.0 * ncf,
+                0,
+                "as size_weighted, particles sorted by host cell",
+            );
+            let mut g = c.benchmark_group("cell_value_drag_sorted");
+            g.throughput(Throughput::Elements(np as u64));
+            g.bench_function(BenchmarkId::from_parameter(&bid), |b| {
+                b.iter(|| {
+                    cell_value_vector(&sorted.cells, &f.u, &mut u_p).unwrap();
+                    cell_value_scalar(&sorted.cells, &f.alpha, &mut alpha_p).unwrap();
+                    let at = FluidAtParticles {
+                        velocity: &u_p,
+                        fluid_fraction: &alpha_p,
+                        pressure_gradient: &[],
+                        fluid_acceleration: &[],
+                    };
+                    let mut out = ForceOutputs {
+                        total: &mut total,
+                        drag: &mut drag,
+                        drag_coefficient: &mut k,
+                        exchange_explicit: &mut fe,
+                    };
+                    compute_forces(&mut drag_model, &fluid, &ps, &at, 1e-4, &mut out).unwrap();
+                });
+            });
+            g.finish();
+            meta.add(
+                "cell_value_drag_sorted",
+                &bid,
+                np,
+                nc,
+                472.0,
+                0.0,
+                148.0 * npf + 32.0 * ncf,
+                0,
+                "as cell_value_drag, particles sorted by host cell",
+            );
+            drop(sorted);
 
             // Exchange fields from a drag + virtual-mass force set.
             let mut models = [

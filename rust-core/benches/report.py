@@ -22,7 +22,8 @@ BEGIN = "<!-- kernel-bench:begin -->"
 END = "<!-- kernel-bench:end -->"
 COMMAND = "cargo bench -p coupling-core --bench kernels"
 
-GRID = ["pcm", "divided", "cell_value", "size_weighted", "cell_value_drag", "exchange"]
+GRID = ["pcm", "divided", "cell_value", "size_weighted", "size_weighted_sorted",
+        "cell_value_drag", "cell_value_drag_sorted", "exchange"]
 FORCES = ["force_drag", "force_pressure_gradient", "force_archimedes", "force_virtual_mass",
           "forces_all", "diagnostics_sigma"]
 TITLES = {
@@ -31,6 +32,8 @@ TITLES = {
     "cell_value": "`cellValue` interpolation (vector)",
     "size_weighted": "`sizeWeighted` interpolation (vector)",
     "cell_value_drag": "cellValue(U, alpha) + ErgunWenYuDrag",
+    "size_weighted_sorted": "`sizeWeighted`, particles sorted by host cell",
+    "cell_value_drag_sorted": "cellValue(U, alpha) + ErgunWenYuDrag, particles sorted by host cell",
     "exchange": "`exchange_fields` (implicit)",
     "force_drag": "`ErgunWenYuDrag` (compute_forces)",
     "force_pressure_gradient": "`pressureGradient` (compute_forces)",
@@ -56,9 +59,9 @@ def caches():
     return "; ".join(found)
 
 
-def load(target):
+def load(criterion_dir):
     rows = []
-    for meta_path in glob.glob(os.path.join(target, "criterion", "**", "kernels-meta.json"),
+    for meta_path in glob.glob(os.path.join(criterion_dir, "**", "kernels-meta.json"),
                                recursive=True):
         folder = os.path.dirname(meta_path)
         est = os.path.join(folder, "new", "estimates.json")
@@ -110,7 +113,22 @@ def fmt_exp(x):
     return "-" if x is None else f"{x:.2f}"
 
 
-def build(rows, doc_rel_target):
+def compare(rows, other_rows):
+    """Run-to-run spread against an earlier run of the same benchmarks."""
+    old = {(r["group"], r["id"]): r["t"] for r in other_rows}
+    ratios = sorted(r["t"] / old[(r["group"], r["id"])] for r in rows
+                    if (r["group"], r["id"]) in old)
+    if not ratios:
+        return ""
+    dev = sorted(abs(x - 1) for x in ratios)
+    med = dev[len(dev) // 2]
+    p90 = dev[min(len(dev) - 1, int(0.9 * len(dev)))]
+    return (f"Against an earlier full run of the same command (same day, under the same kind of load), the "
+            f"{len(ratios)} medians differ by {med * 100:.0f} % (median) and {p90 * 100:.0f} % "
+            f"(90th percentile); ratios new/old from {ratios[0]:.2f} to {ratios[-1]:.2f}.")
+
+
+def build(rows, doc_rel_target, spread=""):
     by = {}
     for r in rows:
         by.setdefault(r["group"], []).append(r)
@@ -138,10 +156,20 @@ def build(rows, doc_rel_target):
         f"benchmarks, so a kernel may have shared its core; expect a few 10 % of noise and treat "
         f"small differences as noise. Sampling: 10 samples, 0.5 s warm-up, 2 s measurement per "
         f"benchmark; the time is criterion's median per call (the `±` column is the half-width "
-        f"of the 95 % interval of the mean, relative). `rust-core/src` hash at the start: "
-        f"`{notes.get('src_hash', '?')}` (the source tree was being edited; re-run for the "
-        f"current code). Bench arguments: `{notes.get('args', '')}`, max N "
-        f"{notes.get('max_n', '?')}.")
+        f"of the 95 % interval of the mean, relative). The `rust-core/src` hash of each "
+        f"invocation is listed below (the source tree was being edited; re-run for the "
+        f"current code). Max N {notes.get('max_n', '?')}. {spread}")
+    out("")
+    runs = {}
+    for r in rows:
+        runs.setdefault((r.get("args", ""), r.get("src_hash", "?")), set()).add(r["group"])
+    out("Invocations that made the numbers (criterion keeps the latest result of each "
+        "benchmark):")
+    out("")
+    for (args, src), groups in sorted(runs.items(), key=lambda kv: -len(kv[1])):
+        extra = " ".join(a for a in args.split() if a != "--bench")
+        cmd = COMMAND + (f" -- {extra}" if extra else "")
+        out(f"- `{cmd}` (src `{src}`): {', '.join(sorted(groups))}")
     out("")
 
     # Stream
@@ -256,6 +284,8 @@ def build(rows, doc_rel_target):
             f"{si(r['t'], 's')} at N_c = {lab(r['nc'])}" for r in idx) + ".")
         out("")
 
+    findings(by, bw1, out)
+
     # Scaling exponents
     out("### Scaling (least-squares slope of log time against log N)")
     out("")
@@ -306,6 +336,66 @@ def build(rows, doc_rel_target):
     return "\n".join(lines)
 
 
+def findings(by, bw1, out):
+    """Key comparisons, computed from the same data."""
+    def get(g, np_, nc):
+        for r in by.get(g, []):
+            if r["np"] == np_ and r["nc"] == nc:
+                return r
+        return None
+
+    def pct(r):
+        if not r or not bw1:
+            return "-"
+        return f"{100 * (r['bytes_per_particle'] * r['np'] + r['bytes_per_cell'] * r['nc']) / r['t'] / bw1:.0f} %"
+
+    def ratio(a, b):
+        return f"{a['t'] / b['t']:.1f}x" if a and b else "-"
+
+    M = 1_000_000
+    pcm, pcm4 = get("pcm", M, M), get("pcm", M, 10_000)
+    cvd, cvd4 = get("cell_value_drag", M, M), get("cell_value_drag", M, 10_000)
+    cvds = get("cell_value_drag_sorted", M, M)
+    sw, sws = get("size_weighted", M, M), get("size_weighted_sorted", M, M)
+    sw5, sws5 = get("size_weighted", 100_000, 100_000), get("size_weighted_sorted", 100_000, 100_000)
+    cv, cv5 = get("cell_value", M, M), get("cell_value", 100_000, 100_000)
+    dp = get("diffusion_paper_s1", 10_000, 100_000)
+    p45 = get("pcm", 10_000, 100_000)
+    div = get("divided", 10_000, 100_000)
+    out("### Findings (computed from the tables above)")
+    out("")
+    if pcm and cvd:
+        out(f"- **Bandwidth criterion of issue 5** (PCM and cell-value interpolation with drag at "
+            f">= 30 % of the measured bound at 1e6 particles), with the bytes model above: PCM "
+            f"{pct(pcm)} at N_p = N_c = 1e6 ({pct(pcm4)} at N_c = 1e4); cellValue(U, alpha) + drag "
+            f"{pct(cvd)} ({pct(cvd4)} at N_c = 1e4; {pct(cvds)} with the particles sorted by "
+            f"cell). The bound itself was measured under the same load, and the model counts "
+            f"8 B per random access where the hardware moves a 64-B line, so these fractions are "
+            f"indicative, not a pass/fail measurement.")
+    if sw and sws:
+        out(f"- **Random access, not bandwidth, limits the gathers at 1e6 entries.** The particles "
+            f"are in random order with respect to the cells (as LIGGGHTS' tag order is after "
+            f"mixing). cellValue costs {cv5['t'] / cv5['np'] * 1e9:.0f} ns per particle at "
+            f"1e5/1e5 and {cv['t'] / cv['np'] * 1e9:.0f} ns at 1e6/1e6; sizeWeighted, whose search "
+            f"is a chain of dependent loads (bucket start, cell list, centre, value), "
+            f"{sw['t'] / sw['np'] * 1e9:.0f} ns at 1e6/1e6 against "
+            f"{sws['t'] / sws['np'] * 1e9:.0f} ns with the particles sorted by host cell "
+            f"({ratio(sw, sws)} faster sorted; {ratio(sw5, sws5)} at 1e5/1e5). Sorting the "
+            f"particles by cell (or a space-filling-curve order) once per coupling step, or "
+            f"storing the centres in bucket order inside `CellCentreIndex`, is the main "
+            f"optimisation left for the kernels; it is a change in `rust-core/src`.")
+    if dp and p45:
+        out(f"- **Diffusion** costs {ratio(dp, p45)} PCM at N_p = 1e4, N_c = 1e5 (bandwidth 1, "
+            f"7 sub-steps over the whole mesh); its cost follows N_c and the sub-step count, "
+            f"hardly N_p (exponent in the table below), so restricting it to a band of cells "
+            f"around the coarse particles (issue 5 item 3) is where its time can be saved.")
+    if div and p45:
+        out(f"- **divided** costs {ratio(div, p45)} PCM at N_p = 1e4, N_c = 1e5 (29 scattered "
+            f"shares per particle; the location of the satellite points by the caller is not "
+            f"included).")
+    out("")
+
+
 def linear_fit(rs):
     """t = a np + b nc + c by least squares on relative residuals; returns formatted a, b and
     the largest relative misfit."""
@@ -344,11 +434,16 @@ def main():
     ap.add_argument("--target", default="target")
     ap.add_argument("--doc", default=os.path.join("docs", "performance.md"))
     ap.add_argument("--print", action="store_true", help="print the section, do not write")
+    ap.add_argument("--compare", help="criterion folder of an earlier run (run-to-run spread)")
     args = ap.parse_args()
-    rows = load(args.target)
+    rows = load(os.path.join(args.target, "criterion"))
     if not rows:
         sys.exit(f"no benchmark results under {args.target}/criterion: run `{COMMAND}` first")
-    section = BEGIN + "\n" + build(rows, args.target) + "\n" + END
+    spread = ""
+    if args.compare:
+        other = load(args.compare)
+        spread = compare(rows, other)
+    section = BEGIN + "\n" + build(rows, args.target, spread) + "\n" + END
     if args.print:
         print(section)
         return

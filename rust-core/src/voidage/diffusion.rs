@@ -2,7 +2,7 @@
 //! (paper eq 13-15, "virtual mass distribution function").
 
 use super::bounding::{bound_in_place, particle_fluid_fractions, pcm_solid_fraction};
-use super::halo::{DiffusionMesh, Halo, ProcessorFaces, SerialHalo};
+use super::halo::{CellFaces, DiffusionMesh, Halo, ProcessorFaces, SerialHalo};
 use super::smoothing::diffuse;
 pub use super::smoothing::{
     smooth_field, DiffusionForm, DiffusionScratch, MeshTopology, MAX_SUBSTEPS, STABILITY_SAFETY,
@@ -86,6 +86,7 @@ pub struct DiffusionVoidage {
     class_flags: Vec<f64>,
     halo_local: Vec<f64>,
     halo_remote: Vec<f64>,
+    buckets: Vec<Vec<u32>>,
     scratch: DiffusionScratch,
     last_tau: f64,
     last_substeps: usize,
@@ -142,6 +143,7 @@ impl DiffusionVoidage {
             class_flags: Vec::new(),
             halo_local: Vec::new(),
             halo_remote: Vec::new(),
+            buckets: Vec::new(),
             scratch: DiffusionScratch::new(),
             last_tau: 0.0,
             last_substeps: 0,
@@ -217,6 +219,7 @@ impl DiffusionVoidage {
             particles,
             topology,
             &ProcessorFaces::default(),
+            None,
             &mut SerialHalo,
             fluid_fraction,
             particle_fluid_fraction,
@@ -240,17 +243,20 @@ impl DiffusionVoidage {
             particles,
             &mesh.topology(),
             &mesh.processor(),
+            Some(mesh.adjacency()),
             halo,
             fluid_fraction,
             particle_fluid_fraction,
         )
     }
 
+    #[allow(clippy::too_many_arguments)]
     fn run(
         &mut self,
         particles: &ParticleView,
         topology: &MeshTopology,
         processor: &ProcessorFaces,
+        adjacency: Option<&CellFaces>,
         halo: &mut dyn Halo,
         fluid_fraction: &mut [f64],
         particle_fluid_fraction: &mut [f64],
@@ -283,16 +289,19 @@ impl DiffusionVoidage {
                         particles,
                         topology,
                         processor,
+                        adjacency,
                         halo,
                         tau,
                         coarse,
                         &mut self.reach,
                         &mut self.gamma,
                         (&mut self.halo_local, &mut self.halo_remote),
+                        &mut self.buckets,
                     );
                     self.last_substeps = diffuse(
                         topology,
                         processor,
+                        adjacency,
                         halo,
                         &self.gamma,
                         self.form,
@@ -304,7 +313,14 @@ impl DiffusionVoidage {
                     self.last_tau = tau;
                 }
                 DiffusionForm::PerClass => {
-                    self.per_class(particles, topology, processor, halo, fluid_fraction)?;
+                    self.per_class(
+                        particles,
+                        topology,
+                        processor,
+                        adjacency,
+                        halo,
+                        fluid_fraction,
+                    )?;
                 }
             }
         } else if !self.gamma_is_pcm {
@@ -338,7 +354,13 @@ impl DiffusionVoidage {
         field: &mut [f64],
     ) -> Result<usize> {
         topology.validate()?;
-        self.smooth_one(topology, &ProcessorFaces::default(), &mut SerialHalo, field)
+        self.smooth_one(
+            topology,
+            &ProcessorFaces::default(),
+            None,
+            &mut SerialHalo,
+            field,
+        )
     }
 
     /// [`DiffusionVoidage::smooth_cell_field`] on one rank of a decomposed mesh (collective).
@@ -351,13 +373,20 @@ impl DiffusionVoidage {
         halo: &mut dyn Halo,
         field: &mut [f64],
     ) -> Result<usize> {
-        self.smooth_one(&mesh.topology(), &mesh.processor(), halo, field)
+        self.smooth_one(
+            &mesh.topology(),
+            &mesh.processor(),
+            Some(mesh.adjacency()),
+            halo,
+            field,
+        )
     }
 
     fn smooth_one(
         &mut self,
         topology: &MeshTopology,
         processor: &ProcessorFaces,
+        adjacency: Option<&CellFaces>,
         halo: &mut dyn Halo,
         field: &mut [f64],
     ) -> Result<usize> {
@@ -370,6 +399,7 @@ impl DiffusionVoidage {
         diffuse(
             topology,
             processor,
+            adjacency,
             halo,
             &self.gamma,
             self.operator(),
@@ -399,6 +429,7 @@ impl DiffusionVoidage {
         self.smooth_exchange_impl(
             topology,
             &ProcessorFaces::default(),
+            None,
             &mut SerialHalo,
             ksl,
             us,
@@ -416,13 +447,21 @@ impl DiffusionVoidage {
         ksl: &mut [f64],
         us: &mut [[f64; 3]],
     ) -> Result<usize> {
-        self.smooth_exchange_impl(&mesh.topology(), &mesh.processor(), halo, ksl, us)
+        self.smooth_exchange_impl(
+            &mesh.topology(),
+            &mesh.processor(),
+            Some(mesh.adjacency()),
+            halo,
+            ksl,
+            us,
+        )
     }
 
     fn smooth_exchange_impl(
         &mut self,
         topology: &MeshTopology,
         processor: &ProcessorFaces,
+        adjacency: Option<&CellFaces>,
         halo: &mut dyn Halo,
         ksl: &mut [f64],
         us: &mut [[f64; 3]],
@@ -453,6 +492,7 @@ impl DiffusionVoidage {
         let substeps = diffuse(
             topology,
             processor,
+            adjacency,
             halo,
             &self.gamma,
             op,
@@ -468,6 +508,7 @@ impl DiffusionVoidage {
             diffuse(
                 topology,
                 processor,
+                adjacency,
                 halo,
                 &self.gamma,
                 op,
@@ -538,6 +579,7 @@ impl DiffusionVoidage {
         particles: &ParticleView,
         topology: &MeshTopology,
         processor: &ProcessorFaces,
+        adjacency: Option<&CellFaces>,
         halo: &mut dyn Halo,
         total: &mut [f64],
     ) -> Result<()> {
@@ -613,16 +655,19 @@ impl DiffusionVoidage {
                 particles,
                 topology,
                 processor,
+                adjacency,
                 halo,
                 tau,
                 |i| class_of[i] == k && coarse(i),
                 &mut self.reach,
                 &mut self.gamma,
                 (&mut self.halo_local, &mut self.halo_remote),
+                &mut self.buckets,
             );
             self.last_substeps += diffuse(
                 topology,
                 processor,
+                adjacency,
                 halo,
                 &self.gamma,
                 DiffusionForm::Conservative,
@@ -640,12 +685,14 @@ impl DiffusionVoidage {
             particles,
             topology,
             processor,
+            adjacency,
             halo,
             tau_max,
             coarse,
             &mut self.reach,
             &mut self.gamma,
             (&mut self.halo_local, &mut self.halo_remote),
+            &mut self.buckets,
         );
         self.last_tau = tau_max;
         Ok(())
@@ -672,27 +719,47 @@ fn build_gamma(
     particles: &ParticleView,
     topology: &MeshTopology,
     processor: &ProcessorFaces,
+    adjacency: Option<&CellFaces>,
     halo: &mut dyn Halo,
     tau: f64,
     selected: impl Fn(usize) -> bool,
     reach: &mut [i32],
     gamma: &mut [f64],
     (local, remote): (&mut Vec<f64>, &mut Vec<f64>),
+    buckets: &mut Vec<Vec<u32>>,
 ) {
     let sigma = (2.0 * tau).sqrt();
     reach.fill(-1);
     let mut top = -1;
+    for b in buckets.iter_mut() {
+        b.clear();
+    }
+    let seed = |c: usize, value: i32, reach: &mut [i32], buckets: &mut Vec<Vec<u32>>| {
+        if value > reach[c] {
+            reach[c] = value;
+            if adjacency.is_some() && value >= 1 {
+                let v = value as usize;
+                if buckets.len() <= v {
+                    buckets.resize_with(v + 1, Vec::new);
+                }
+                buckets[v].push(c as u32);
+            }
+        }
+    };
     for i in (0..particles.len()).filter(|&i| selected(i)) {
         let c = particles.cells[i] as usize;
         let layers = (3.0_f64.sqrt() * REGION_SIGMAS * sigma / topology.cell_size[c])
             .ceil()
             .min(MAX_LAYERS) as i32;
-        reach[c] = reach[c].max(layers);
+        seed(c, layers, reach, buckets);
         top = top.max(layers);
     }
     loop {
         if top >= 1 {
-            relax(topology, reach);
+            match adjacency {
+                Some(adj) => spread(topology, adj, reach, buckets),
+                None => relax(topology, reach),
+            }
         }
         for (l, &c) in local.iter_mut().zip(processor.cells) {
             *l = f64::from(reach[c as usize]);
@@ -703,7 +770,7 @@ fn build_gamma(
             let from_remote = r as i32 - 1;
             let c = c as usize;
             if from_remote > reach[c] {
-                reach[c] = from_remote;
+                seed(c, from_remote, reach, buckets);
                 top = top.max(from_remote);
                 changed = true;
             }
@@ -714,6 +781,42 @@ fn build_gamma(
     }
     for (g, &r) in gamma.iter_mut().zip(reach.iter()) {
         *g = if r >= 0 { GAMMA_DIFFUSE } else { GAMMA_PCM };
+    }
+}
+
+/// The same fixpoint as [`relax`] by a bucket queue (highest reach first) over the cells'
+/// faces: the cost follows the regions instead of the mesh. `buckets[v]` holds the cells raised
+/// to v (stale entries are skipped); emptied on return.
+fn spread(
+    topology: &MeshTopology,
+    adjacency: &CellFaces,
+    reach: &mut [i32],
+    buckets: &mut [Vec<u32>],
+) {
+    for v in (1..buckets.len()).rev() {
+        let mut k = 0;
+        while k < buckets[v].len() {
+            let c = buckets[v][k] as usize;
+            k += 1;
+            if reach[c] != v as i32 {
+                continue;
+            }
+            for &f in adjacency.of(c) {
+                let f = f as usize;
+                let other = if topology.owner[f] as usize == c {
+                    topology.neighbour[f] as usize
+                } else {
+                    topology.owner[f] as usize
+                };
+                if reach[other] < v as i32 - 1 {
+                    reach[other] = v as i32 - 1;
+                    if v >= 2 {
+                        buckets[v - 1].push(other as u32);
+                    }
+                }
+            }
+        }
+        buckets[v].clear();
     }
 }
 
@@ -987,6 +1090,58 @@ mod tests {
         // Class 1: tau = 2.5e-5 -> 2 sub-steps; class 2: tau = 1e-4 -> 7 sub-steps.
         assert_eq!(model.last_substeps(), 2 + 7);
         assert!(conserved(&alpha, &m.volumes, &rep) < 1e-12);
+    }
+
+    /// The owned-mesh path (sub-steps near the particles only, bucket-queue regions) gives the
+    /// whole-mesh path's field bit for bit, dilute (local) and dense (whole mesh) alike.
+    #[test]
+    fn local_sweeps_equal_whole_mesh_sweeps() {
+        use crate::voidage::{DiffusionMesh, ProcessorFaces, SerialHalo};
+        let m = BoxMesh::new(24, 20, 18, 0.01);
+        let mesh = DiffusionMesh::new(&m.topology(), &ProcessorFaces::default()).unwrap();
+        let mut rng = SplitMix64::new(17);
+        for (n_coarse, n_fine) in [(1, 0), (3, 40), (200, 2000)] {
+            let mut cloud = Cloud::new();
+            for _ in 0..n_coarse {
+                let ijk = [
+                    rng.below(24) as usize,
+                    rng.below(20) as usize,
+                    rng.below(18) as usize,
+                ];
+                cloud.push(&m, ijk, rng.range(0.01, 0.025));
+            }
+            for _ in 0..n_fine {
+                let ijk = [
+                    rng.below(24) as usize,
+                    rng.below(20) as usize,
+                    rng.below(18) as usize,
+                ];
+                cloud.push(&m, ijk, 0.001);
+            }
+            for form in FORMS {
+                let mut a = DiffusionVoidage::new(0.05, 1.5, 0.2, 2, form).unwrap();
+                let mut b = a.clone();
+                let (alpha, pa, rep) = run(&mut a, &m, &cloud);
+                let mut alpha2 = vec![0.0; alpha.len()];
+                let mut pa2 = vec![0.0; pa.len()];
+                let rep2 = b
+                    .compute_on(&cloud.view(), &mesh, &mut SerialHalo, &mut alpha2, &mut pa2)
+                    .unwrap();
+                assert_eq!(alpha, alpha2, "{form:?} with {n_coarse} coarse");
+                assert_eq!(pa, pa2);
+                assert_eq!(rep, rep2);
+                assert_eq!(a.gamma(), b.gamma());
+                let n = m.volumes.len();
+                let mut k1: Vec<f64> = (0..n).map(|c| if c % 5 == 0 { 3.0 } else { 0.0 }).collect();
+                let mut u1: Vec<[f64; 3]> = (0..n).map(|c| [c as f64, 0.5, -1.0]).collect();
+                let (mut k2, mut u2) = (k1.clone(), u1.clone());
+                a.smooth_exchange(&m.topology(), &mut k1, &mut u1).unwrap();
+                b.smooth_exchange_on(&mesh, &mut SerialHalo, &mut k2, &mut u2)
+                    .unwrap();
+                assert_eq!(k1, k2);
+                assert_eq!(u1, u2);
+            }
+        }
     }
 
     #[test]

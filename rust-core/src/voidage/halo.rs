@@ -97,6 +97,43 @@ impl ProcessorFaces<'_> {
     }
 }
 
+/// The internal faces of each cell (compressed rows), for searches that stay near the particles.
+#[derive(Debug, Clone, Default)]
+pub(crate) struct CellFaces {
+    start: Vec<u32>,
+    faces: Vec<u32>,
+}
+
+impl CellFaces {
+    /// Builds the rows of a validated topology.
+    pub(crate) fn new(topology: &MeshTopology) -> Self {
+        let n = topology.n_cells();
+        let mut start = vec![0u32; n + 1];
+        for f in 0..topology.n_faces() {
+            start[topology.owner[f] as usize + 1] += 1;
+            start[topology.neighbour[f] as usize + 1] += 1;
+        }
+        for c in 0..n {
+            start[c + 1] += start[c];
+        }
+        let mut fill: Vec<u32> = start[..n].to_vec();
+        let mut faces = vec![0u32; start[n] as usize];
+        for f in 0..topology.n_faces() {
+            for c in [topology.owner[f] as usize, topology.neighbour[f] as usize] {
+                faces[fill[c] as usize] = f as u32;
+                fill[c] += 1;
+            }
+        }
+        Self { start, faces }
+    }
+
+    /// Internal faces of cell `c`.
+    #[inline]
+    pub(crate) fn of(&self, c: usize) -> &[u32] {
+        &self.faces[self.start[c] as usize..self.start[c + 1] as usize]
+    }
+}
+
 /// Owned, validated mesh description for the diffusion models: the internal faces of
 /// [`MeshTopology`] plus the [`ProcessorFaces`]. Build it once per mesh; per-step calls then skip
 /// the O(faces) validation.
@@ -109,6 +146,7 @@ pub struct DiffusionMesh {
     cell_size: Vec<f64>,
     processor_cells: Vec<i32>,
     processor_coefficient: Vec<f64>,
+    adjacency: CellFaces,
 }
 
 impl DiffusionMesh {
@@ -121,7 +159,16 @@ impl DiffusionMesh {
         topology.validate()?;
         processor.validate(topology.n_cells())?;
         check_positive("cell_size", topology.cell_size)?;
+        if topology.n_faces() >= u32::MAX as usize || topology.n_cells() >= u32::MAX as usize {
+            return Err(CouplingError::InvalidValue {
+                what: "mesh size",
+                index: 0,
+                value: topology.n_faces() as f64,
+                valid: "fewer than 2^32 cells and faces",
+            });
+        }
         Ok(Self {
+            adjacency: CellFaces::new(topology),
             owner: topology.owner.to_vec(),
             neighbour: topology.neighbour.to_vec(),
             face_coefficient: topology.face_coefficient.to_vec(),
@@ -157,6 +204,11 @@ impl DiffusionMesh {
     #[must_use]
     pub fn n_cells(&self) -> usize {
         self.cell_volumes.len()
+    }
+
+    /// Internal faces of each cell.
+    pub(crate) fn adjacency(&self) -> &CellFaces {
+        &self.adjacency
     }
 
     /// Cell volumes, m^3.

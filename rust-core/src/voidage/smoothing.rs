@@ -2,7 +2,7 @@
 //! (the operator behind paper eq 13-15), shared by [`DiffusionVoidage`](super::DiffusionVoidage)
 //! and by callers that smooth exchange fields with it.
 
-use super::halo::{Halo, ProcessorFaces, SerialHalo};
+use super::halo::{CellFaces, Halo, ProcessorFaces, SerialHalo};
 use crate::error::{check_finite, check_len, CouplingError, Result};
 use crate::mesh::check_positive;
 
@@ -177,6 +177,12 @@ pub struct DiffusionScratch {
     processor_local: Vec<f64>,
     processor_remote: Vec<f64>,
     processor_gamma: Vec<f64>,
+    /// Face layers from the non-zero cells (u32::MAX: beyond the reach of this call).
+    depth: Vec<u32>,
+    /// Cells within reach, in the order found.
+    active_cells: Vec<u32>,
+    /// Internal faces with a cell within reach, sorted.
+    active_faces: Vec<u32>,
 }
 
 impl DiffusionScratch {
@@ -195,6 +201,9 @@ impl DiffusionScratch {
         }
         if self.faces.len() != n_faces {
             self.faces.resize(n_faces, (0, 0, 0.0));
+        }
+        if self.depth.len() != n_cells {
+            self.depth.resize(n_cells, u32::MAX);
         }
         if self.processor_local.len() != n_processor {
             self.processor_conductance.resize(n_processor, 0.0);
@@ -263,6 +272,7 @@ pub fn smooth_field(
     diffuse(
         topology,
         &ProcessorFaces::default(),
+        None,
         &mut SerialHalo,
         gamma,
         form,
@@ -279,10 +289,17 @@ pub fn smooth_field(
 /// stability limit is reduced over all ranks, so every rank takes the same sub-steps and the
 /// result equals the serial one to round-off. Collective: every rank calls it with the same
 /// `tau` and `min_steps`.
+///
+/// With `adjacency`, the sub-steps visit only the cells within `steps` face layers of the
+/// non-zero cells (and of the processor faces) and the faces between them, when those are fewer
+/// than half of the mesh: every other face carries exactly zero flux, so the result is the same
+/// bit for bit (the faces are visited in the same order), at a cost that follows the particles
+/// instead of the mesh.
 #[allow(clippy::too_many_arguments)]
 pub(crate) fn diffuse(
     topology: &MeshTopology,
     processor: &ProcessorFaces,
+    adjacency: Option<&CellFaces>,
     halo: &mut dyn Halo,
     gamma: &[f64],
     form: DiffusionForm,
@@ -369,6 +386,9 @@ pub(crate) fn diffuse(
         *s = dtau / v;
     }
 
+    let local = adjacency
+        .is_some_and(|adj| reach_of_support(adj, topology, processor, field, steps, scratch));
+
     let DiffusionScratch {
         rate,
         faces,
@@ -378,22 +398,44 @@ pub(crate) fn diffuse(
         processor_local,
         processor_remote,
         processor_gamma,
+        active_cells,
+        active_faces,
         ..
     } = scratch;
     rate.fill(0.0);
+    if local && paper {
+        weighted.fill(0.0); // zero outside the reach, as the field there
+    }
     for _ in 0..steps {
         // The face flux is k (s_N - s_P) with s = Gamma a (`paper`) or s = a.
         if paper {
-            for ((w, &g), &a) in weighted.iter_mut().zip(gamma).zip(field.iter()) {
-                *w = g * a;
+            if local {
+                for &c in active_cells.iter() {
+                    let c = c as usize;
+                    weighted[c] = gamma[c] * field[c];
+                }
+            } else {
+                for ((w, &g), &a) in weighted.iter_mut().zip(gamma).zip(field.iter()) {
+                    *w = g * a;
+                }
             }
         }
         let source: &[f64] = if paper { weighted } else { field };
-        for &(p, n, k) in faces.iter() {
-            let (p, n) = (p as usize, n as usize);
-            let flux = k * (source[n] - source[p]);
-            rate[p] += flux;
-            rate[n] -= flux;
+        if local {
+            for &f in active_faces.iter() {
+                let (p, n, k) = faces[f as usize];
+                let (p, n) = (p as usize, n as usize);
+                let flux = k * (source[n] - source[p]);
+                rate[p] += flux;
+                rate[n] -= flux;
+            }
+        } else {
+            for &(p, n, k) in faces.iter() {
+                let (p, n) = (p as usize, n as usize);
+                let flux = k * (source[n] - source[p]);
+                rate[p] += flux;
+                rate[n] -= flux;
+            }
         }
         for (l, &c) in processor_local.iter_mut().zip(processor.cells) {
             *l = field[c as usize];
@@ -409,16 +451,107 @@ pub(crate) fn diffuse(
                 k * (remote - field[p])
             };
         }
-        for ((a, r), &s) in field
-            .iter_mut()
-            .zip(rate.iter_mut())
-            .zip(step_over_volume.iter())
-        {
-            *a += *r * s;
-            *r = 0.0;
+        if local {
+            for &c in active_cells.iter() {
+                let c = c as usize;
+                field[c] += rate[c] * step_over_volume[c];
+                rate[c] = 0.0;
+            }
+        } else {
+            for ((a, r), &s) in field
+                .iter_mut()
+                .zip(rate.iter_mut())
+                .zip(step_over_volume.iter())
+            {
+                *a += *r * s;
+                *r = 0.0;
+            }
         }
     }
     Ok(steps)
+}
+
+/// Marks the cells within `steps` face layers of the non-zero cells and of the processor-face
+/// cells (breadth-first over `adjacency`) and lists the internal faces touching them, sorted.
+/// Returns `false` (use the whole mesh) when more than half of the cells are within reach.
+fn reach_of_support(
+    adjacency: &CellFaces,
+    topology: &MeshTopology,
+    processor: &ProcessorFaces,
+    field: &[f64],
+    steps: usize,
+    scratch: &mut DiffusionScratch,
+) -> bool {
+    let n_cells = topology.n_cells();
+    let limit = n_cells / 2;
+    let steps = u32::try_from(steps).unwrap_or(u32::MAX);
+    let DiffusionScratch {
+        depth,
+        active_cells,
+        active_faces,
+        ..
+    } = scratch;
+    // A dense field reaches most of the mesh anyway: skip the search (results are the same).
+    let nonzero = field.iter().filter(|&&a| a != 0.0).count() + processor.len();
+    if nonzero.saturating_mul(2 * steps as usize + 1) > n_cells {
+        return false;
+    }
+    depth.fill(u32::MAX);
+    active_cells.clear();
+    active_faces.clear();
+    let seeds = field
+        .iter()
+        .enumerate()
+        .filter(|(_, &a)| a != 0.0)
+        .map(|(c, _)| c)
+        .chain(processor.cells.iter().map(|&c| c as usize));
+    for c in seeds {
+        if depth[c] != 0 {
+            depth[c] = 0;
+            active_cells.push(c as u32);
+            if active_cells.len() > limit {
+                return false;
+            }
+        }
+    }
+    let mut head = 0;
+    while head < active_cells.len() {
+        let c = active_cells[head] as usize;
+        head += 1;
+        let d = depth[c];
+        if d >= steps {
+            continue;
+        }
+        for &f in adjacency.of(c) {
+            let f = f as usize;
+            let other = if topology.owner[f] as usize == c {
+                topology.neighbour[f] as usize
+            } else {
+                topology.owner[f] as usize
+            };
+            if depth[other] == u32::MAX {
+                depth[other] = d + 1;
+                active_cells.push(other as u32);
+                if active_cells.len() > limit {
+                    return false;
+                }
+            }
+        }
+    }
+    for &c in active_cells.iter() {
+        let c = c as usize;
+        for &f in adjacency.of(c) {
+            let fu = f as usize;
+            let (o, n) = (topology.owner[fu] as usize, topology.neighbour[fu] as usize);
+            let other = if o == c { n } else { o };
+            // Each face once: by its owner, or by the only end within reach.
+            if o == c || depth[other] == u32::MAX {
+                active_faces.push(f);
+            }
+        }
+    }
+    active_faces.sort_unstable();
+    true
 }
 
 #[cfg(test)]
