@@ -19,8 +19,9 @@
 //! Known bugs (pinned by `rust-core/tests/regressions.rs`) are stepped around so that the fuzzer
 //! keeps looking for new ones: centres spanning more than ~1e300 m (the `CellCentreIndex::new`
 //! hang) are not indexed, a non-finite `exchange_fields` output is accepted when the inputs
-//! make k / V_c overflow, and the diffusion result is not checked when the PCM solid fraction
-//! overflowed (NaN alpha_f).
+//! make k / V_c overflow, the diffusion result is not checked when the PCM solid fraction
+//! overflowed (NaN alpha_f), nor the smoothed exchange fields near the top of the f64 range, nor
+//! the sizeWeighted weights for radii or coordinates above 1e150 m.
 
 #[path = "../../rust-core/tests/common/mod.rs"]
 mod common;
@@ -250,7 +251,14 @@ fn name(e: &CouplingError) -> &'static str {
 }
 
 /// Volume conservation and bounds of a voidage result (physical regime), or bounds only (wild).
-fn check_voidage(what: &str, alpha: &[f64], volumes: &[f64], rep: &VoidageReport, a_min: f64, strict: bool) {
+fn check_voidage(
+    what: &str,
+    alpha: &[f64],
+    volumes: &[f64],
+    rep: &VoidageReport,
+    a_min: f64,
+    strict: bool,
+) {
     for (c, &a) in alpha.iter().enumerate() {
         assert!(
             a >= a_min && a <= 1.0,
@@ -331,7 +339,8 @@ fn step(s: &Scene, strict: bool) -> coupling_core::Result<()> {
         let rep = divided.compute(&particles, &m.volumes, &sat, &[], &mut alpha_d, &mut pa)?;
         check_voidage("divided", &alpha_d, &m.volumes, &rep, s.alpha_min, strict);
     }
-    let mut diffusion = DiffusionVoidage::new(s.alpha_min, s.bandwidth, s.threshold, s.steps, s.form)?;
+    let mut diffusion =
+        DiffusionVoidage::new(s.alpha_min, s.bandwidth, s.threshold, s.steps, s.form)?;
     let mut alpha_diff = vec![0.0; nc];
     let diffused = match diffusion.compute(&particles, &topo, &mut alpha_diff, &mut pa) {
         Ok(rep) => {
@@ -339,7 +348,14 @@ fn step(s: &Scene, strict: bool) -> coupling_core::Result<()> {
             // diffusion_returns_nan_fluid_fraction_when_a_solid_fraction_overflows).
             let overflow = !(rep.particle_volume.is_finite() && rep.max_solid_fraction.is_finite());
             if !overflow {
-                check_voidage(s.form.name(), &alpha_diff, &m.volumes, &rep, s.alpha_min, strict);
+                check_voidage(
+                    s.form.name(),
+                    &alpha_diff,
+                    &m.volumes,
+                    &rep,
+                    s.alpha_min,
+                    strict,
+                );
             }
             !overflow
         }
@@ -355,30 +371,31 @@ fn step(s: &Scene, strict: bool) -> coupling_core::Result<()> {
     let mut alpha_p = vec![0.0; n];
     cell_value_vector(particles.cells, u_cell, &mut u)?;
     cell_value_scalar(particles.cells, &alpha, &mut alpha_p)?;
-    let extent_ok = m
-        .centres
-        .iter()
-        .flatten()
-        .all(|x| x.abs() < 1e300);
+    let extent_ok = m.centres.iter().flatten().all(|x| x.abs() < 1e300);
     if extent_ok {
         let index = CellCentreIndex::new(&m.centres)?;
         let mut u_sw = vec![[0.0; 3]; n];
         SizeWeighted::interpolate_vector(&particles, &index, u_cell, &mut u_sw)?;
         let mut a_sw = vec![0.0; n];
         SizeWeighted::interpolate_scalar(&particles, &index, &alpha, &mut a_sw)?;
-        for i in 0..n {
-            if particles.cells[i] >= 0 {
+        for (&a, &c) in a_sw.iter().zip(particles.cells) {
+            if c >= 0 {
                 assert!(
-                    a_sw[i] >= s.alpha_min - 1e-12 && a_sw[i] <= 1.0 + 1e-12,
-                    "sizeWeighted alpha {} outside [{}, 1]",
-                    a_sw[i],
+                    a >= s.alpha_min - 1e-12 && a <= 1.0 + 1e-12,
+                    "sizeWeighted alpha {a} outside [{}, 1]",
                     s.alpha_min
                 );
             }
         }
         let mut w = Vec::new();
         for i in 0..n.min(8) {
-            if SizeWeighted::weights(&index, particles.positions[i], particles.radii[i], &mut w).is_ok()
+            // Known: r^2 or |x - x_c|^2 overflowing gives NaN weights (tests/regressions.rs,
+            // size_weighted_weights_are_nan_when_the_radius_squared_overflows).
+            let huge = particles.radii[i] > 1e150
+                || particles.positions[i].iter().any(|x| x.abs() > 1e150);
+            if !huge
+                && SizeWeighted::weights(&index, particles.positions[i], particles.radii[i], &mut w)
+                    .is_ok()
                 && !w.is_empty()
             {
                 let sum: f64 = w.iter().map(|p| p.1).sum();
@@ -423,17 +440,25 @@ fn step(s: &Scene, strict: bool) -> coupling_core::Result<()> {
         };
         compute_forces(&mut models, &fluid, &particles, &at, s.dt, &mut out)?;
         assert!(
-            total.iter().chain(&drag).chain(&fe).flatten().all(|x| x.is_finite()),
+            total
+                .iter()
+                .chain(&drag)
+                .chain(&fe)
+                .flatten()
+                .all(|x| x.is_finite()),
             "compute_forces returned Ok with a non-finite force"
         );
-        assert!(k.iter().all(|x| x.is_finite() && *x >= 0.0), "bad drag coefficient");
+        assert!(
+            k.iter().all(|x| x.is_finite() && *x >= 0.0),
+            "bad drag coefficient"
+        );
     }
 
     // Exchange and the momentum balance (cell-value interpolation).
     let (mut ksl, mut us, mut ex) = (vec![0.0; nc], vec![[0.0; 3]; nc], vec![[0.0; 3]; nc]);
     exchange_fields(&particles, &mesh, &k, &fe, &mut ksl, &mut us, &mut ex)?;
-    let finite = ksl.iter().all(|x| x.is_finite())
-        && us.iter().chain(&ex).flatten().all(|x| x.is_finite());
+    let finite =
+        ksl.iter().all(|x| x.is_finite()) && us.iter().chain(&ex).flatten().all(|x| x.is_finite());
     if !finite {
         // Known: k / V_c can overflow (tests/regressions.rs,
         // exchange_fields_returns_ok_with_infinite_ksl_when_k_over_volume_overflows).
@@ -441,11 +466,16 @@ fn step(s: &Scene, strict: bool) -> coupling_core::Result<()> {
             particles.cells[i] >= 0 && {
                 let c = particles.cells[i] as usize;
                 let kv = k[i] / m.volumes[c];
-                !kv.is_finite() || kv > 1e300 || norm(fe[i]) / m.volumes[c] > 1e300
+                !kv.is_finite()
+                    || kv > 1e300
+                    || norm(fe[i]) / m.volumes[c] > 1e300
                     || k[i] * norm(particles.velocities[i]) > 1e300
             }
         });
-        assert!(overflow, "exchange_fields returned non-finite fields without an overflow");
+        assert!(
+            overflow,
+            "exchange_fields returned non-finite fields without an overflow"
+        );
         return Ok(());
     }
     let source = fluid_momentum_source(&mesh, &ksl, &us, u_cell, &ex);
@@ -472,11 +502,20 @@ fn step(s: &Scene, strict: bool) -> coupling_core::Result<()> {
     if diffused {
         let vol = &m.volumes;
         let k0: f64 = ksl.iter().zip(vol).map(|(k, v)| k * v).sum();
+        // Known: near the top of the f64 range the smoothing overflows (tests/regressions.rs,
+        // smooth_exchange_returns_ok_with_non_finite_ksl_near_overflow).
+        let near_overflow = ksl.iter().any(|k| *k > 1e300)
+            || us.iter().flatten().any(|u| u.abs() > 1e300)
+            || !k0.is_finite();
         match diffusion.smooth_exchange(&topo, &mut ksl, &mut us) {
+            _ if near_overflow => {}
             Ok(_) => {
                 let k1: f64 = ksl.iter().zip(vol).map(|(k, v)| k * v).sum();
                 if strict && k0.is_finite() {
-                    assert!((k1 - k0).abs() <= 1e-12 * k0.max(f64::MIN_POSITIVE), "Ksl {k0} -> {k1}");
+                    assert!(
+                        (k1 - k0).abs() <= 1e-12 * k0.max(f64::MIN_POSITIVE),
+                        "Ksl {k0} -> {k1}"
+                    );
                 }
                 let low = ksl.iter().copied().fold(f64::INFINITY, f64::min);
                 assert!(

@@ -123,7 +123,8 @@ def compare(rows, other_rows):
     dev = sorted(abs(x - 1) for x in ratios)
     med = dev[len(dev) // 2]
     p90 = dev[min(len(dev) - 1, int(0.9 * len(dev)))]
-    return (f"Against an earlier full run of the same command (same day, under the same kind of load), the "
+    return (f"Against an earlier full run of the same command (same day, under the same kind of load; "
+            f"`report.py --compare <copy of that run's target/criterion>`), the "
             f"{len(ratios)} medians differ by {med * 100:.0f} % (median) and {p90 * 100:.0f} % "
             f"(90th percentile); ratios new/old from {ratios[0]:.2f} to {ratios[-1]:.2f}.")
 
@@ -188,10 +189,12 @@ def build(rows, doc_rel_target, spread=""):
             f"{lab(r['nc'])} | {si(r['t'], 's')} | {si(bw, 'B/s')} | {r['ci'] * 100:.1f} % |")
     out("")
     out("STREAM convention: copy counts 16 B and triad (a = b + s c) 24 B per element; the "
-        "write-allocate read of the destination is not counted (the DRAM traffic is 4/3 of it). "
+        "write-allocate read of the destination is not counted (for triad the DRAM traffic is 4/3 "
+        "of it; the copy, `copy_from_slice`, may use non-temporal stores that avoid it). "
         "The kernels below are single-threaded, so their bound is the **1-thread triad** "
         f"bandwidth, {si(bw1 or float('nan'), 'B/s')}: the `% bw` columns are the kernel's modelled "
-        "bytes per second divided by it.")
+        "bytes per second divided by it. A `% bw` above 100 means the data came from cache, not "
+        "DRAM: the fraction is meaningful for working sets well above the L2 cache (N = 1e6).")
     out("")
 
     out("### Bytes-moved model")

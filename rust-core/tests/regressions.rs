@@ -10,7 +10,7 @@ use std::time::Duration;
 use common::{BoxMesh, Cloud};
 use coupling_core::{
     exchange_fields, CellCentreIndex, CentreVoidage, DiffusionForm, DiffusionVoidage, MeshView,
-    ParticleView,
+    ParticleView, SizeWeighted,
 };
 
 /// `perClass` groups diameters within 1e-6 (relative) of the *first* member of a class
@@ -164,4 +164,47 @@ fn diffusion_returns_nan_fluid_fraction_when_a_solid_fraction_overflows() {
             form.name()
         );
     }
+}
+
+/// `SizeWeighted::weights` returns `Ok` with NaN weights for a radius above ~1.3e154 m: r^2
+/// and |x - x_c|^2 overflow to inf, every centre counts as inside with d = sqrt(inf) = inf,
+/// w = 1 / d = 0, and the normalisation is 0 / 0. (The interpolation itself falls back to the
+/// host cell when the weight sum is 0, so only the diagnostic is affected.) Absurd size, but
+/// finite and accepted. Found by the fuzz target. Fix idea: compute the distance with
+/// `hypot`-style scaling, or reject radii whose square overflows.
+#[test]
+#[ignore = "bug in src/interpolation/size_weighted.rs: NaN weights when r^2 overflows"]
+fn size_weighted_weights_are_nan_when_the_radius_squared_overflows() {
+    let centres = [[0.0; 3], [1.0, 0.0, 0.0]];
+    let index = CellCentreIndex::new(&centres).unwrap();
+    let mut w = Vec::new();
+    SizeWeighted::weights(&index, [1e300, 0.0, 0.0], 1e300, &mut w).unwrap();
+    let sum: f64 = w.iter().map(|p| p.1).sum();
+    assert!((sum - 1.0).abs() < 1e-12, "weights {w:?}");
+}
+
+/// `DiffusionVoidage::smooth_exchange` returns `Ok` with Ksl = -inf when the (finite) Ksl
+/// field is near the top of the f64 range (here 0.9 f64::MAX in two cells around an empty one):
+/// the sum of the face fluxes into the middle cell overflows.
+/// Same family as `exchange_fields_returns_ok_with_infinite_ksl_when_k_over_volume_overflows`:
+/// the smoothing checks its inputs, not its results. Found by the fuzz target.
+#[test]
+#[ignore = "bug in src/voidage/diffusion.rs: Ok with non-finite Ksl after smoothing near overflow"]
+fn smooth_exchange_returns_ok_with_non_finite_ksl_near_overflow() {
+    let m = BoxMesh::cubic([5, 1, 1], 1.0);
+    let mut cloud = Cloud::default();
+    cloud.push(m.centres[2], [0.0; 3], 0.5, 2);
+    let mut model = DiffusionVoidage::new(0.3, 2.0, 0.2, 1, DiffusionForm::Conservative).unwrap();
+    let mut alpha = vec![0.0; 5];
+    let mut pa = vec![0.0; 1];
+    model
+        .compute(&cloud.view(), &m.topology(), &mut alpha, &mut pa)
+        .unwrap();
+    let mut ksl = vec![0.0, 0.9 * f64::MAX, 0.0, 0.9 * f64::MAX, 0.0];
+    let mut us = vec![[0.0; 3]; 5];
+    let result = model.smooth_exchange(&m.topology(), &mut ksl, &mut us);
+    assert!(
+        result.is_err() || ksl.iter().all(|k| k.is_finite() && *k >= 0.0),
+        "{result:?}, Ksl = {ksl:?}"
+    );
 }

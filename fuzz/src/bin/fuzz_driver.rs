@@ -39,7 +39,9 @@ fn main() {
         println!("{:?}", coupling_fuzz::run_case(&data));
         return;
     }
-    let seconds: u64 = value("--seconds").and_then(|s| s.parse().ok()).unwrap_or(60);
+    let seconds: u64 = value("--seconds")
+        .and_then(|s| s.parse().ok())
+        .unwrap_or(60);
     let seed: u64 = value("--seed").and_then(|s| s.parse().ok()).unwrap_or(1);
     let mut rng = SplitMix64(seed);
     let deadline = Instant::now() + Duration::from_secs(seconds);
