@@ -48,8 +48,11 @@ impl<'a> MeshView<'a> {
         !self.cell_centres.is_empty()
     }
 
-    /// Cheap consistency check used by the compute functions.
-    pub(crate) fn check_lengths(&self) -> Result<()> {
+    /// Check run by every compute function (O(n_cells), allocation-free), since the fields are
+    /// public and a view built field-by-field skips [`MeshView::new`]: the lengths, and the
+    /// volumes the compute functions divide by (finite and `> 0`). The centres are not read
+    /// through `MeshView`, so they are not re-checked.
+    pub(crate) fn check(&self) -> Result<()> {
         if self.has_centres() {
             check_len(
                 "cell_centres",
@@ -57,7 +60,7 @@ impl<'a> MeshView<'a> {
                 self.cell_centres.len(),
             )?;
         }
-        Ok(())
+        check_positive("cell_volumes", self.cell_volumes)
     }
 }
 

@@ -20,7 +20,6 @@ use coupling_core::{
 /// this deterministic in one run, but a decomposition or insertion order change moves alpha_f.
 /// Fix idea: sort the diameters before grouping, or class by a fixed grid in log d.
 #[test]
-#[ignore = "bug in src/voidage/diffusion.rs: perClass size classes depend on the particle order"]
 fn per_class_size_classes_depend_on_particle_order() {
     let m = BoxMesh::cubic([9, 9, 9], 0.01);
     let d = 0.012;
@@ -59,7 +58,6 @@ fn per_class_size_classes_depend_on_particle_order() {
 /// never ends: the solver hangs instead of getting an error. Fix idea: reject a non-finite
 /// extent (or an extent above ~1e300) with `CouplingError::OutOfRange`.
 #[test]
-#[ignore = "bug in src/interpolation/size_weighted.rs: CellCentreIndex::new never returns for an infinite extent"]
 fn cell_centre_index_new_hangs_when_centres_span_more_than_f64_max() {
     let (tx, rx) = mpsc::channel();
     std::thread::spawn(move || {
@@ -82,7 +80,6 @@ fn cell_centre_index_new_hangs_when_centres_span_more_than_f64_max() {
 /// every call for the same reason; `MeshView` could too (O(n_cells), cheaper than the PCM pass),
 /// or its fields could be made private.
 #[test]
-#[ignore = "contract gap in src/voidage/centre.rs + src/mesh.rs: unchecked MeshView volumes are not re-checked"]
 fn unchecked_mesh_view_with_zero_volume_cell_gives_nan_fluid_fraction() {
     let centres = [[0.0; 3], [1.0, 0.0, 0.0]];
     let volumes = [1.0, 0.0];
@@ -109,7 +106,6 @@ fn unchecked_mesh_view_with_zero_volume_cell_gives_nan_fluid_fraction() {
 /// `compute_forces` returns `CouplingError::NonFinite` in the analogous case. Fix idea: check
 /// the per-cell results (as `fluid_momentum_source` does) and return `NonFinite`.
 #[test]
-#[ignore = "bug in src/exchange/implicit.rs: Ok with non-finite Ksl / explicit source on overflow"]
 fn exchange_fields_returns_ok_with_infinite_ksl_when_k_over_volume_overflows() {
     let centres = [[0.0; 3]];
     let mesh = MeshView::new(&centres, &[1e-300]).unwrap();
@@ -142,7 +138,6 @@ fn exchange_fields_returns_ok_with_infinite_ksl_when_k_over_volume_overflows() {
 /// volume). Found by the fuzz target. Fix idea: reject a non-finite PCM solid fraction with
 /// `CouplingError::NonFinite` before diffusing, and make the bounding send NaN to an error.
 #[test]
-#[ignore = "bug in src/voidage/diffusion.rs + bounding.rs: Ok with NaN alpha_f when a solid fraction overflows"]
 fn diffusion_returns_nan_fluid_fraction_when_a_solid_fraction_overflows() {
     let mut m = BoxMesh::cubic([3, 1, 1], 0.01);
     m.sizes[2] = 1e110;
@@ -173,7 +168,6 @@ fn diffusion_returns_nan_fluid_fraction_when_a_solid_fraction_overflows() {
 /// finite and accepted. Found by the fuzz target. Fix idea: compute the distance with
 /// `hypot`-style scaling, or reject radii whose square overflows.
 #[test]
-#[ignore = "bug in src/interpolation/size_weighted.rs: NaN weights when r^2 overflows"]
 fn size_weighted_weights_are_nan_when_the_radius_squared_overflows() {
     let centres = [[0.0; 3], [1.0, 0.0, 0.0]];
     let index = CellCentreIndex::new(&centres).unwrap();
@@ -189,7 +183,6 @@ fn size_weighted_weights_are_nan_when_the_radius_squared_overflows() {
 /// Same family as `exchange_fields_returns_ok_with_infinite_ksl_when_k_over_volume_overflows`:
 /// the smoothing checks its inputs, not its results. Found by the fuzz target.
 #[test]
-#[ignore = "bug in src/voidage/diffusion.rs: Ok with non-finite Ksl after smoothing near overflow"]
 fn smooth_exchange_returns_ok_with_non_finite_ksl_near_overflow() {
     let m = BoxMesh::cubic([5, 1, 1], 1.0);
     let mut cloud = Cloud::default();

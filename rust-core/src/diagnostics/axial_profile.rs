@@ -1,7 +1,7 @@
 //! Solid-fraction profiles along the flow axis (paper Fig 6-7): bins of `binWidth` along the
 //! axis, filled from the voidage field (on the axis and over the whole cross-section) and from the
 //! particle volumes per size class. A rank fills its partial sums; the caller adds them over the
-//! ranks and divides (see [`ProfileSums`]).
+//! ranks and divides (the sums per bin are described at [`CELL_COLUMNS`]).
 
 use nalgebra::Vector3;
 

@@ -37,7 +37,11 @@ pub struct ExchangeReport {
 /// # Errors
 /// [`CouplingError::LengthMismatch`] (per-particle inputs of length n_particles, outputs of
 /// length n_cells), [`CouplingError::InvalidCell`], [`CouplingError::NonFinite`] or
-/// [`CouplingError::InvalidValue`] (`drag_coefficient` < 0). Outputs are untouched on error.
+/// [`CouplingError::InvalidValue`] (`drag_coefficient` < 0, a cell volume <= 0: the volumes are
+/// re-checked on every call). Outputs are untouched on error, except for a result that
+/// overflows ([`CouplingError::NonFinite`] naming `ksl`, `us`, `explicit_source` or
+/// `exchange totals`, with the first offending cell as index), after which they hold unspecified
+/// values.
 pub fn exchange_fields(
     particles: &ParticleView,
     mesh: &MeshView,
@@ -48,7 +52,7 @@ pub fn exchange_fields(
     explicit_source: &mut [[f64; 3]],
 ) -> Result<ExchangeReport> {
     particles.check_lengths()?;
-    mesh.check_lengths()?;
+    mesh.check()?;
     let n = particles.len();
     let n_cells = mesh.n_cells();
     check_len("drag_coefficient", n, drag_coefficient.len())?;
@@ -117,6 +121,29 @@ pub fn exchange_fields(
     }
     report.drag_weighted_velocity = kv_total.into();
     report.explicit_on_particles = explicit_total.into();
+    // Finite inputs can still overflow (k / V_c, k v, the sums): no inf reaches the fluid solver.
+    let finite = |x: &[f64; 3]| x.iter().all(|c| c.is_finite());
+    for (what, bad) in [
+        ("ksl", ksl.iter().position(|k| !k.is_finite())),
+        ("us", us.iter().position(|u| !finite(u))),
+        (
+            "explicit_source",
+            explicit_source.iter().position(|e| !finite(e)),
+        ),
+    ] {
+        if let Some(index) = bad {
+            return Err(CouplingError::NonFinite { what, index });
+        }
+    }
+    if !(report.total_drag_coefficient.is_finite()
+        && finite(&report.drag_weighted_velocity)
+        && finite(&report.explicit_on_particles))
+    {
+        return Err(CouplingError::NonFinite {
+            what: "exchange totals",
+            index: 0,
+        });
+    }
     Ok(report)
 }
 
@@ -127,7 +154,9 @@ pub fn exchange_fields(
 ///
 /// # Errors
 /// [`CouplingError::LengthMismatch`] unless every slice has n_cells entries,
-/// [`CouplingError::NonFinite`] for a non-finite result.
+/// [`CouplingError::NonFinite`] for a non-finite result, [`CouplingError::NonFinite`] /
+/// [`CouplingError::InvalidValue`] for a cell volume that is not finite and `> 0` (re-checked on
+/// every call).
 pub fn fluid_momentum_source(
     mesh: &MeshView,
     ksl: &[f64],
@@ -135,7 +164,7 @@ pub fn fluid_momentum_source(
     fluid_velocity: &[[f64; 3]],
     explicit_source: &[[f64; 3]],
 ) -> Result<[f64; 3]> {
-    mesh.check_lengths()?;
+    mesh.check()?;
     let n_cells = mesh.n_cells();
     check_len("ksl", n_cells, ksl.len())?;
     check_len("us", n_cells, us.len())?;

@@ -34,19 +34,39 @@ impl CellCentreIndex {
     /// (bounding-box volume / n_cells)^(1/3).
     ///
     /// # Errors
-    /// [`CouplingError::NonFinite`] for a non-finite centre.
+    /// [`CouplingError::NonFinite`] for a non-finite centre; [`CouplingError::OutOfRange`]
+    /// (`cell_centres`) if the extent of the bounding box overflows f64 (centres of about
+    /// +-1e308 m).
     pub fn new(cell_centres: &[[f64; 3]]) -> Result<Self> {
         check_finite3("cell_centres", cell_centres)?;
         let (lo, hi) = bounds(cell_centres);
         let n = cell_centres.len().max(1);
         let ext = [hi[0] - lo[0], hi[1] - lo[1], hi[2] - lo[2]];
         let longest = ext[0].max(ext[1]).max(ext[2]);
+        if !longest.is_finite() {
+            // Centres of about +-1e308: the extent overflows and no bucket edge would do.
+            return Err(CouplingError::OutOfRange {
+                key: "cell_centres",
+                value: longest,
+                valid: "a bounding box with a finite extent (< 1.8e308 m)",
+            });
+        }
         let mut h = if longest > 0.0 {
             let floor = longest * 1e-3;
             (ext.iter().map(|e| e.max(floor)).product::<f64>() / n as f64).cbrt()
         } else {
             1.0
         };
+        if !(h.is_finite() && h > 0.0) {
+            // The volume product over- or underflowed (extents near the ends of the f64 range):
+            // the same edge computed relative to the longest extent.
+            let floor = 1e-3;
+            let relative = ext
+                .iter()
+                .map(|e| (e / longest).max(floor))
+                .product::<f64>();
+            h = longest * (relative / n as f64).cbrt();
+        }
         while bucket_count(ext, h) > 8 * n {
             h *= 1.25;
         }
@@ -138,14 +158,25 @@ impl CellCentreIndex {
         let hi = [0, 1, 2].map(|a| self.axis_bucket(a, x[a] + r));
         let p = Vector3::from(x);
         let r2 = r * r;
+        // r^2 overflows (r > ~1.3e154 m) or is subnormal: compare and measure in units of r, so
+        // that the distances stay exact to round-off instead of becoming inf (or 0).
+        let scaled = !r2.is_normal();
         for k in lo[2]..=hi[2] {
             for j in lo[1]..=hi[1] {
                 for i in lo[0]..=hi[0] {
                     let b = i + self.dims[0] * (j + self.dims[1] * k);
                     for &c in &self.cells[self.starts[b]..self.starts[b + 1]] {
-                        let d2 = (Vector3::from(self.centres[c]) - p).norm_squared();
-                        if d2 <= r2 {
-                            visit(c, d2.sqrt());
+                        let delta = Vector3::from(self.centres[c]) - p;
+                        if scaled {
+                            let d2 = (delta / r).norm_squared();
+                            if d2 <= 1.0 {
+                                visit(c, r * d2.sqrt());
+                            }
+                        } else {
+                            let d2 = delta.norm_squared();
+                            if d2 <= r2 {
+                                visit(c, d2.sqrt());
+                            }
                         }
                     }
                 }

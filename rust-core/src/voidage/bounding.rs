@@ -1,6 +1,8 @@
 //! Pieces shared by the voidage models: PCM accumulation and bounding by `alphaMin`.
 
-use crate::error::{check_len, Result};
+#[cfg(doc)]
+use crate::error::CouplingError;
+use crate::error::{check_finite, check_len, Result};
 use crate::particles::ParticleView;
 
 /// What a voidage model did on this rank in one call.
@@ -68,14 +70,22 @@ fn bound_one(solid: f64, cell_volume: f64, alpha_min: f64) -> (f64, f64, bool) {
     }
 }
 
+/// Name of the solid fraction field in the [`CouplingError::NonFinite`] errors.
+pub(crate) const SOLID_FRACTION: &str = "cell solid fraction";
+
 /// Bounds in place: `field` holds solid fractions 1 - alpha_f on entry and fluid fractions
 /// bounded to `[alpha_min, 1]` on exit. Returns `(clipped volume m^3, clipped cells, max solid
 /// fraction before bounding)`.
+///
+/// # Errors
+/// [`CouplingError::NonFinite`] ([`SOLID_FRACTION`]) if a solid fraction is NaN or infinite (an
+/// overflow upstream); `field` is then unchanged.
 pub(crate) fn bound_in_place(
     field: &mut [f64],
     cell_volumes: &[f64],
     alpha_min: f64,
-) -> (f64, usize, f64) {
+) -> Result<(f64, usize, f64)> {
+    check_finite(SOLID_FRACTION, field)?;
     let mut clipped_volume = 0.0;
     let mut clipped_cells = 0;
     let mut max_solid = 0.0_f64;
@@ -87,7 +97,7 @@ pub(crate) fn bound_in_place(
         clipped_volume += clipped;
         *x = a;
     }
-    (clipped_volume, clipped_cells, max_solid)
+    Ok((clipped_volume, clipped_cells, max_solid))
 }
 
 /// Fluid fraction of each particle's host cell, 1 for particles not on this rank.
@@ -114,11 +124,20 @@ mod tests {
     fn bounding_bookkeeping_is_exact_including_round_off_undershoot() {
         let volumes = [2.0, 1.0, 1.0, 1.0];
         let mut field = [-1e-18, 0.5, 0.9, 0.0];
-        let (clipped, cells, max_solid) = bound_in_place(&mut field, &volumes, 0.3);
+        let (clipped, cells, max_solid) = bound_in_place(&mut field, &volumes, 0.3).unwrap();
         assert_eq!(field, [1.0, 0.5, 0.3, 1.0]);
         assert_eq!(cells, 1);
         assert_eq!(max_solid, 0.9);
         // 0.2 m^3 over alphaMin in cell 2, -2e-18 m^3 of undershoot in cell 0.
         assert!((clipped - (0.2 - 2e-18)).abs() < 1e-16);
+    }
+
+    #[test]
+    fn bounding_rejects_a_non_finite_solid_fraction() {
+        for bad in [f64::NAN, f64::INFINITY] {
+            let mut field = [0.5, bad];
+            assert!(bound_in_place(&mut field, &[1.0, 1.0], 0.3).is_err());
+            assert_eq!(field[0], 0.5);
+        }
     }
 }

@@ -61,7 +61,13 @@ impl CentreVoidage {
     /// # Errors
     /// [`CouplingError::LengthMismatch`](crate::CouplingError::LengthMismatch) for wrong output
     /// lengths, [`CouplingError::InvalidCell`](crate::CouplingError::InvalidCell) for a host
-    /// cell `>= n_cells`. Outputs are untouched on error.
+    /// cell `>= n_cells`, [`CouplingError::NonFinite`](crate::CouplingError::NonFinite) /
+    /// [`CouplingError::InvalidValue`](crate::CouplingError::InvalidValue) for a cell volume
+    /// that is not finite and `> 0` (a `MeshView` built field by field; `cell_volumes` is
+    /// re-checked on every call). Outputs are untouched on error, except for
+    /// [`CouplingError::NonFinite`](crate::CouplingError::NonFinite) naming `cell solid
+    /// fraction` (the particle volumes of a cell overflow), after which `fluid_fraction` holds
+    /// unspecified values.
     pub fn compute(
         &self,
         particles: &ParticleView,
@@ -69,7 +75,7 @@ impl CentreVoidage {
         fluid_fraction: &mut [f64],
         particle_fluid_fraction: &mut [f64],
     ) -> Result<VoidageReport> {
-        mesh.check_lengths()?;
+        mesh.check()?;
         check_len(
             "particle_fluid_fraction",
             particles.len(),
@@ -78,7 +84,7 @@ impl CentreVoidage {
         let (particle_volume, located) =
             pcm_solid_fraction(particles, mesh.cell_volumes, fluid_fraction)?;
         let (clipped_volume, clipped_cells, max_solid_fraction) =
-            bound_in_place(fluid_fraction, mesh.cell_volumes, self.alpha_min);
+            bound_in_place(fluid_fraction, mesh.cell_volumes, self.alpha_min)?;
         particle_fluid_fractions(particles, fluid_fraction, particle_fluid_fraction)?;
         Ok(VoidageReport {
             particle_volume,

@@ -1,7 +1,9 @@
 //! `diffusion`: PCM voidage smoothed by a pseudo-time diffusion for coarse particles
 //! (paper eq 13-15, "virtual mass distribution function").
 
-use super::bounding::{bound_in_place, particle_fluid_fractions, pcm_solid_fraction};
+use super::bounding::{
+    bound_in_place, particle_fluid_fractions, pcm_solid_fraction, SOLID_FRACTION,
+};
 use super::halo::{CellFaces, DiffusionMesh, Halo, ProcessorFaces, SerialHalo};
 use super::smoothing::diffuse;
 pub use super::smoothing::{
@@ -17,7 +19,8 @@ pub const GAMMA_DIFFUSE: f64 = 1.0;
 pub const GAMMA_PCM: f64 = 1e-3;
 /// Radius of the Gamma = 1 region around a coarse particle, in kernel standard deviations.
 pub const REGION_SIGMAS: f64 = 3.0;
-/// Diameters within this relative difference form one size class (`perClass`).
+/// Diameters within this relative difference of the smallest diameter of a class join that class
+/// (`perClass`; classes are formed from the sorted diameters, independent of the particle order).
 pub const CLASS_TOLERANCE: f64 = 1e-6;
 /// Largest `sizeRatioThreshold` accepted.
 pub const MAX_SIZE_RATIO_THRESHOLD: f64 = 10.0;
@@ -206,7 +209,9 @@ impl DiffusionVoidage {
     ///
     /// # Errors
     /// [`CouplingError::LengthMismatch`], [`CouplingError::InvalidCell`], the topology's errors,
-    /// or [`CouplingError::TooManySubsteps`] (then `fluid_fraction` holds unspecified values).
+    /// [`CouplingError::TooManySubsteps`], or [`CouplingError::NonFinite`] for a solid fraction
+    /// that overflows (PCM or diffused; every rank returns it when the PCM field of one rank is
+    /// non-finite); after the last two `fluid_fraction` holds unspecified values.
     pub fn compute(
         &mut self,
         particles: &ParticleView,
@@ -275,11 +280,39 @@ impl DiffusionVoidage {
 
         let threshold = self.size_ratio_threshold;
         let coarse = |i: usize| is_coarse(particles, topology, threshold, i);
-        let local_d_max = (0..particles.len())
-            .filter(|&i| coarse(i))
-            .map(|i| particles.diameter(i))
-            .fold(0.0_f64, f64::max);
+        // A non-finite PCM solid fraction (particle volumes that overflow) would turn into NaN in
+        // the diffusion: it is signalled to every rank through the d_max reduction (+inf), so that
+        // all ranks return the error before any other collective call.
+        let bad_cell = fluid_fraction.iter().position(|s| !s.is_finite());
+        let local_d_max = if bad_cell.is_some() {
+            f64::INFINITY
+        } else {
+            (0..particles.len())
+                .filter(|&i| coarse(i))
+                .map(|i| particles.diameter(i))
+                .fold(0.0_f64, f64::max)
+        };
         let d_max = halo.reduce_max(local_d_max);
+        if !d_max.is_finite() {
+            return Err(match bad_cell {
+                Some(index) => CouplingError::NonFinite {
+                    what: SOLID_FRACTION,
+                    index,
+                },
+                None => match (0..particles.len())
+                    .find(|&i| coarse(i) && !particles.diameter(i).is_finite())
+                {
+                    Some(index) => CouplingError::NonFinite {
+                        what: "particle diameter",
+                        index,
+                    },
+                    None => CouplingError::NonFinite {
+                        what: "cell solid fraction or particle diameter on another rank",
+                        index: 0,
+                    },
+                },
+            });
+        }
         if d_max > 0.0 {
             self.gamma_is_pcm = false;
             match self.form {
@@ -329,7 +362,7 @@ impl DiffusionVoidage {
         }
 
         let (clipped_volume, clipped_cells, max_solid_fraction) =
-            bound_in_place(fluid_fraction, topology.cell_volumes, self.alpha_min);
+            bound_in_place(fluid_fraction, topology.cell_volumes, self.alpha_min)?;
         particle_fluid_fractions(particles, fluid_fraction, particle_fluid_fraction)?;
         Ok(VoidageReport {
             particle_volume,
@@ -347,7 +380,8 @@ impl DiffusionVoidage {
     ///
     /// # Errors
     /// As [`smooth_field`]; [`CouplingError::LengthMismatch`] if `topology` is not the mesh of the
-    /// last compute.
+    /// last compute; [`CouplingError::NonFinite`] (`field`) if the result overflows (then `field`
+    /// holds unspecified values).
     pub fn smooth_cell_field(
         &mut self,
         topology: &MeshTopology,
@@ -396,7 +430,7 @@ impl DiffusionVoidage {
             return Ok(0);
         }
         check_len("gamma", topology.n_cells(), self.gamma.len())?;
-        diffuse(
+        let substeps = diffuse(
             topology,
             processor,
             adjacency,
@@ -407,7 +441,10 @@ impl DiffusionVoidage {
             self.steps,
             field,
             &mut self.scratch,
-        )
+        )?;
+        // A finite field near the top of the f64 range can overflow in the face fluxes.
+        check_finite("field", field)?;
+        Ok(substeps)
     }
 
     /// Smooths the implicit exchange fields of [`exchange_fields`](crate::exchange_fields) like
@@ -418,7 +455,9 @@ impl DiffusionVoidage {
     /// of sub-steps per field. Serial.
     ///
     /// # Errors
-    /// As [`DiffusionVoidage::smooth_cell_field`]; [`CouplingError::InvalidValue`] for Ksl < 0.
+    /// As [`DiffusionVoidage::smooth_cell_field`]; [`CouplingError::InvalidValue`] for Ksl < 0;
+    /// [`CouplingError::NonFinite`] (`ksl`, or `ksl us` for the momentum density) if a smoothed
+    /// field overflows (then `ksl` holds unspecified values and `us` is unchanged).
     pub fn smooth_exchange(
         &mut self,
         topology: &MeshTopology,
@@ -521,6 +560,21 @@ impl DiffusionVoidage {
                 m[d] = *x;
             }
         }
+        // Finite fields near the top of the f64 range can overflow in the face fluxes. Checked
+        // after the last collective call, so that the other ranks are not left waiting.
+        if let Some(index) = ksl.iter().position(|k| !k.is_finite()) {
+            return Err(CouplingError::NonFinite { what: "ksl", index });
+        }
+        if let Some(index) = self
+            .momentum
+            .iter()
+            .position(|m| !m.iter().all(|c| c.is_finite()))
+        {
+            return Err(CouplingError::NonFinite {
+                what: "ksl us",
+                index,
+            });
+        }
         // No division where Ksl = 0: OpenFOAM traps the NaN of 0 / 0 (FOAM_SIGFPE).
         for ((u, &k), m) in us.iter_mut().zip(ksl.iter()).zip(&self.momentum) {
             *u = if k > 0.0 {
@@ -562,6 +616,11 @@ impl DiffusionVoidage {
         }
         if self.class_of.len() != n_particles {
             self.class_of.resize(n_particles, usize::MAX);
+            if self.form == DiffusionForm::PerClass {
+                // perClass lists every diameter before merging them into classes.
+                self.classes.reserve(n_particles);
+                self.class_flags.reserve(n_particles);
+            }
         }
         if self.halo_local.len() != n_processor {
             self.halo_local.resize(n_processor, 0.0);
@@ -572,8 +631,10 @@ impl DiffusionVoidage {
     /// `perClass`: PCM for the fine classes plus one conservative diffusion per coarse class.
     /// `total` holds the PCM solid fraction of all particles on entry and the result on exit.
     ///
-    /// The classes are found over all slots with a radius (the same list on every rank), in
-    /// order of first appearance; a class is coarse if any of its particles is coarse on any rank.
+    /// The classes are found over all slots with a radius (the same list on every rank) from the
+    /// sorted diameters, so they do not depend on the particle order: a class is a run of
+    /// diameters within `CLASS_TOLERANCE` (relative) of its smallest one, and is coarse if any of
+    /// its particles is coarse on any rank. Classes are in increasing diameter on every rank.
     fn per_class(
         &mut self,
         particles: &ParticleView,
@@ -587,27 +648,31 @@ impl DiffusionVoidage {
         let coarse = |i: usize| is_coarse(particles, topology, threshold, i);
         let n_cells = topology.n_cells();
 
+        // Classes from the sorted diameters, so that they do not depend on the particle order:
+        // each class starts at the smallest diameter not yet classed and takes every larger one
+        // within CLASS_TOLERANCE of it.
         self.classes.clear();
+        for i in 0..particles.len() {
+            if particles.radii[i] > 0.0 {
+                self.classes.push(SizeClass {
+                    diameter: particles.diameter(i),
+                    coarse: false,
+                });
+            }
+        }
+        self.classes
+            .sort_unstable_by(|a, b| a.diameter.total_cmp(&b.diameter));
+        // `dedup_by` passes (later, kept): a later diameter joins the class of the last kept one.
+        self.classes
+            .dedup_by(|d, first| d.diameter - first.diameter <= CLASS_TOLERANCE * first.diameter);
         for i in 0..particles.len() {
             self.class_of[i] = usize::MAX;
             if particles.radii[i] <= 0.0 {
                 continue;
             }
             let d = particles.diameter(i);
-            let k = match self
-                .classes
-                .iter()
-                .position(|c| (d - c.diameter).abs() <= CLASS_TOLERANCE * c.diameter)
-            {
-                Some(k) => k,
-                None => {
-                    self.classes.push(SizeClass {
-                        diameter: d,
-                        coarse: false,
-                    });
-                    self.classes.len() - 1
-                }
-            };
+            // The class whose first (smallest) diameter is the largest one <= d.
+            let k = self.classes.partition_point(|c| c.diameter <= d) - 1;
             self.class_of[i] = k;
             if coarse(i) {
                 self.classes[k].coarse = true;

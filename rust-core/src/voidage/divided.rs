@@ -5,6 +5,7 @@
 use super::bounding::{bound_in_place, particle_fluid_fractions};
 use super::VoidageReport;
 use crate::error::{check_len, check_open, CouplingError, Result};
+use crate::mesh::check_positive;
 use crate::particles::ParticleView;
 
 /// Number of satellite points per particle.
@@ -114,7 +115,9 @@ impl DividedVoidage {
     ///
     /// # Errors
     /// [`CouplingError::LengthMismatch`], [`CouplingError::InvalidCell`] (host or satellite
-    /// cell outside the mesh), [`CouplingError::InvalidValue`] (`found` below the local count). Outputs are untouched on error.
+    /// cell outside the mesh), [`CouplingError::InvalidValue`] (`found` below the local count),
+    /// [`CouplingError::NonFinite`] / [`CouplingError::InvalidValue`] for a cell volume that is
+    /// not finite and `> 0`. Outputs are untouched on error.
     pub fn compute(
         &self,
         particles: &ParticleView,
@@ -127,6 +130,7 @@ impl DividedVoidage {
         particles.check_lengths()?;
         let n = particles.len();
         let n_cells = cell_volumes.len();
+        check_positive("cell_volumes", cell_volumes)?;
         check_len("fluid_fraction", n_cells, fluid_fraction.len())?;
         check_len("particle_fluid_fraction", n, particle_fluid_fraction.len())?;
         check_len("satellite_cells", SATELLITES * n, satellite_cells.len())?;
@@ -190,7 +194,7 @@ impl DividedVoidage {
             *s /= v;
         }
         let (clipped_volume, clipped_cells, max_solid_fraction) =
-            bound_in_place(fluid_fraction, cell_volumes, self.alpha_min);
+            bound_in_place(fluid_fraction, cell_volumes, self.alpha_min)?;
         particle_fluid_fractions(particles, fluid_fraction, particle_fluid_fraction)?;
         Ok(VoidageReport {
             particle_volume,
