@@ -9,7 +9,7 @@ mkdir -p "$cache"
 log() { printf '[setup] %s\n' "$*"; }
 
 # --- 1. Debian packages ------------------------------------------------------------------------
-packages=(openfoam libopenfoam liggghts libliggghts-dev python3-numpy python3-matplotlib python3-pytest)
+packages=(openfoam libopenfoam liggghts libliggghts-dev python3-numpy python3-matplotlib python3-pytest python3-vtk9)
 missing=()
 for p in "${packages[@]}" libopenmpi-dev; do
   dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing+=("$p")
