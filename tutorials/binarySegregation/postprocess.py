@@ -434,10 +434,13 @@ def analyse(case, out_dir, do_assert=False):
     # conservation (coupling log)
     cons = {}
     if coupling is not None:
+        coupling = {k: v[coupling["solidVolume"] > 0] for k, v in coupling.items()}   # rows with particles
         held = coupling["fieldSolidVolume"] + coupling["clippedVolume"]
         cons["max_rel_volume_error"] = float(np.max(np.abs(held - coupling["solidVolume"]) / coupling["solidVolume"]))
         n = coupling["nParticles"]
-        keep = n >= n[0] - 0.5
+        keep = n >= n[0] - 0.5              # none deleted yet ...
+        if "nLost" in coupling:
+            keep &= coupling["nLost"] < 0.5  # ... and none above the outlet (outside the mesh)
         v_expected = fill["fine"]["count"] * vp[0] + fill["coarse"]["count"] * vp[1] if fill else None
         if v_expected:
             cons["max_rel_solid_volume_drift_while_none_left"] = float(np.max(
