@@ -39,9 +39,6 @@ KNOWN = {
     ("dt-sphere-10tau", "expectation"):
         "finding 1: with deltaT = 10 tau_p the explicit particle-side drag amplifies the slip "
         "9x per step; the sphere is shot out of the domain",
-    ("pos-proc-face-divided", "volume"):
-        "finding 2: divided on 2 ranks counts a satellite on the processor face on both ranks; "
-        "SATELLITES - found wraps around in usize (rust-core/src/voidage/divided.rs)",
 }
 
 

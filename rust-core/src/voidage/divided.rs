@@ -185,7 +185,10 @@ impl DividedVoidage {
                 } else {
                     found[i] as usize
                 };
-                fluid_fraction[host] += (SATELLITES - total) as f64 * share;
+                // The host cell takes the shares no rank found; a point on a processor face
+                // found by both ranks makes this negative, and the host gives the extra share
+                // back, so the particle's volume is deposited exactly once.
+                fluid_fraction[host] += (SATELLITES as f64 - total as f64) * share;
                 particle_volume += particles.volume(i);
                 located += 1;
             }
