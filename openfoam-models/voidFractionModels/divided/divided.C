@@ -57,7 +57,9 @@ Foam::voidFractionModels::divided::divided
     voidFractionModel(mesh),
     model_(makeDivided(couplingDict.subDict("dividedProps"))),
     offsets_(satelliteOffsets()),
-    bounds_(mesh.bounds())
+    // This rank's own box (mesh.bounds() is the global one in parallel): only particles
+    // overlapping it can have satellite points here.
+    bounds_(mesh.points(), false)
 {
     // Built here on every rank: their construction is collective in parallel.
     (void)mesh.tetBasePtIs();
