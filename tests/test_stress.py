@@ -60,9 +60,9 @@ def ci_results(tmp_path_factory):
     return {r["name"]: r for r in results}
 
 
-def test_ci_subset_is_not_empty():
-    assert len(CI_CASES) >= 10
-    assert not any(c.np > 1 for c in CI_CASES) or any(c.np == 2 for c in CI_CASES)
+def test_ci_subset_covers_every_group_and_two_ranks():
+    assert {c.group for c in CI_CASES} == {c.group for c in sm.CASES}
+    assert any(c.np == 2 for c in CI_CASES)
 
 
 @pytest.mark.parametrize("name,check", params())

@@ -812,6 +812,11 @@ def run_case(c, work, bases, timeout):
     if code is None:
         r["status"] = "timeout"
         r["message"] = crash_excerpt(out)
+    elif code != 0 and re.search(r"error while loading shared libraries", out) \
+            and not rows:
+        # the solver binary or its library is missing or being rebuilt: not a solver result
+        r["status"] = "not run"
+        r["message"] = out.strip()[-300:]
     elif code == 0 and re.search(r"^End\s*$", out, re.M):
         r["status"] = "completed"
     elif not rows and "FOAM FATAL" in out:
@@ -957,7 +962,7 @@ def notes(r):
         parts.append(f"tau_Stokes {r['tau_stokes']:.3g} s")
     if r.get("failures"):
         parts.append("**" + "; ".join(r["failures"]) + "**")
-    if r.get("status") in ("refused", "crashed", "timeout", "setup failed") and r.get("message"):
+    if r.get("status") in ("refused", "crashed", "timeout", "setup failed", "not run") and r.get("message"):
         parts.append("message: " + r["message"].replace("\n", " / ").replace("|", "/")[:300])
     return "; ".join(parts)
 

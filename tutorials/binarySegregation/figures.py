@@ -153,7 +153,8 @@ def fig_velocity(plt, runs, path):
     ax.axhline(1.0, color="k", lw=0.8, ls="--", label="$w_p = u_0$")
     ax.set_xlabel("inlet velocity $u_0$ (m/s)")
     ax.set_ylabel("time-averaged axial particle velocity / $u_0$ (-)")
-    ax.set_title("Fig 10: mean particle velocity over $u_0$ (t/t_p >= 2, before any particle leaves)")
+    ax.set_title("Fig 10: time-averaged particle velocity over $u_0$\n"
+                 "(t/t_p >= 2 until the first particle leaves; %s voidage)" % runs[0]["p"]["voidage_model"])
     ax.grid(alpha=0.3)
     ax.legend()
     fig.tight_layout()
@@ -180,6 +181,8 @@ def findings_table(runs):
             "sigma_col_rise_t_over_tp": hp.get("t_rise_over_tp"),
             "sigma_col_fall_t_over_tp": hp.get("t_fall_over_tp"),
             "sigma_col_plateau": hp.get("plateau"),
+            "sigma_col_rise_incl_startup_t_over_tp": (s.get("sigma_col_including_startup") or {}).get("t_rise_over_tp"),
+            "sigma_col_fall_incl_startup_t_over_tp": (s.get("sigma_col_including_startup") or {}).get("t_fall_over_tp"),
             "sigma_col_mean": s.get("sigma_col_mean_all"),
             "sigma_pf_fine_mean": s["sigma_pf_mean"]["fine"],
             "sigma_pf_coarse_mean": s["sigma_pf_mean"]["coarse"],
@@ -204,7 +207,8 @@ def write_findings(rows, out):
             ("peak_axis_solid_fraction_0.5s", "peak phi axis 0.5 s", "%.3f"),
             ("peak_axis_z_0.5s_m", "at z m", "%.3f"),
             ("axis_peaks_2.5s", "peaks 2.5 s", "%d"),
-            ("sigma_col_rise_t_over_tp", "sigma_col rise t/t_p", "%.1f"),
+            ("sigma_col_rise_incl_startup_t_over_tp", "sigma_col rise t/t_p (incl. start-up)", "%.1f"),
+            ("sigma_col_rise_t_over_tp", "rise t/t_p (t/t_p >= 2)", "%.1f"),
             ("sigma_col_fall_t_over_tp", "fall t/t_p", "%.1f"),
             ("sigma_col_plateau", "plateau", "%.2f"),
             ("sigma_pf_fine_mean", "sigma_pf fine", "%.2f"),

@@ -37,7 +37,9 @@ summary too). The paper's advice to ignore t/t_p < 2 (start-up) is followed in e
                         particles) over t/t_p >= 2, floor = its 10th percentile, peak = its maximum;
                         the high period is the longest stretch above the threshold: rise = its
                         start, fall = its end (null if it lasts to the end of the run);
-                        plateau = mean smoothed sigma_col over the high period
+                        plateau = mean smoothed sigma_col over the high period;
+                        sigma_col_including_startup: the same over t >= 0.02 s (the zones touch at
+                        t = 0, so the rise can come during the start-up)
     sigma_pf means      mean over t/t_p >= 2 of sigmaPf_0 (fine) and sigmaPf_1 (coarse)
     w_p / u0            mean over t/t_p >= 2 of wAxial_k / u0, while no particle has left the pipe
     overtaking          first time the fine front (max position) is ahead of the coarse front;
@@ -385,6 +387,13 @@ def analyse(case, out_dir, do_assert=False):
         for k in ("t_peak_s", "t_rise_s", "t_fall_s"):
             hp[k.replace("_s", "_over_tp")] = None if hp[k] is None else hp[k] / tp_c
     s["sigma_col"] = hp
+    # the same over the whole run after the first 0.02 s (the zones touch at t = 0, so the rise
+    # can fall into the start-up that the paper ignores)
+    hp0 = high_period(t, smooth["sigmaCol_all"], t >= 0.02)
+    if hp0:
+        for k in ("t_peak_s", "t_rise_s", "t_fall_s"):
+            hp0[k.replace("_s", "_over_tp")] = None if hp0[k] is None else hp0[k] / tp_c
+    s["sigma_col_including_startup"] = hp0
     s["sigma_col_mean_all"] = float(np.mean(diag["sigmaCol_all"][after])) if after.any() else None
     s["sigma_col_mean"] = {c: float(np.mean(diag["sigmaCol_%d" % k][after])) if after.any() else None
                            for k, c in enumerate(CLASSES)}
