@@ -104,8 +104,10 @@ Foam::cfdDemCoupling::cfdDemCoupling
     forceModels_(forceModel::NewList(dict_, mesh, *forces_)),
     needs_(forces_->needs()),
     dem_(readScript(dict_), demVariables(mesh.time())),
-    startTimeName_(mesh.time().timeName())
+    startTimeName_(mesh.time().timeName()),
+    localBounds_(mesh.points(), false)
 {
+    localBounds_.inflate(1e-6);
     const scalar cfdStep = mesh.time().deltaTValue();
     const scalar demStep = dem_.demTimeStep();
     if (mag(couplingInterval_*demStep - cfdStep) > 1e-9*cfdStep)
@@ -166,6 +168,9 @@ Foam::label Foam::cfdDemCoupling::findHostCell(const point& p, label previous) c
             if (mesh_.pointInCell(p, neighbour, mode)) return neighbour;
         }
     }
+    // A point outside this rank's own box cannot be in its cells: in parallel this spares the
+    // octree search for every particle another rank holds.
+    if (!localBounds_.contains(p)) return -1;
     return mesh_.findCell(p, mode);
 }
 

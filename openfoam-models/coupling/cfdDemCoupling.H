@@ -48,6 +48,7 @@ SourceFiles
 #include "volFields.H"
 #include "surfaceFields.H"
 #include "IOdictionary.H"
+#include "boundBox.H"
 #include "OFstream.H"
 #include "particleSlots.H"
 #include "liggghtsCoupling.H"
@@ -103,6 +104,9 @@ private:
 
     autoPtr<OFstream> csv_;
     const word startTimeName_;
+
+    //- This rank's mesh bounding box (slightly inflated), to skip searches for off-rank points
+    boundBox localBounds_;
 
     //- The paper's diagnostics, when couplingProperties has a diagnostics dictionary
     autoPtr<couplingDiagnostics> diagnostics_;

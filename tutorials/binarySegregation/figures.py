@@ -124,10 +124,14 @@ def fig_profiles(plt, runs_pair, path):
 def fig_family(plt, runs, key, label_fn, title, ylabel, path):
     fig, ax = plt.subplots(figsize=(8.5, 5))
     top = 0.0
+    t_end = max(r["diag"]["time"][-1] for r in runs)
     for i, r in enumerate(runs):
         t = tau(r)
         y = r["smooth"][key]
-        ax.plot(t, y, color="C%d" % i, lw=1.4, label=label_fn(r))
+        label = label_fn(r)
+        if r["diag"]["time"][-1] < 0.99 * t_end:
+            label += " (run to %g s only)" % r["diag"]["time"][-1]
+        ax.plot(t, y, color="C%d" % i, lw=1.4, label=label)
         after = t >= pp.IGNORE_TP
         if after.any():
             top = max(top, float(np.percentile(y[after], 99.5)))
