@@ -1,6 +1,7 @@
 """The run's output opens in VTK's readers (the ones ParaView uses): the fluid fields through the
-OpenFOAM reader, the particles with their fluid force through the legacy VTK reader and the
-time-series file of tools/particles_series.py."""
+OpenFOAM reader; LIGGGHTS' particle dumps through the legacy VTK reader and the time-series file
+of tools/particles_series.py; the solver's own particle files (fluid force, fluid velocity and
+fluid fraction at each particle) through the XML PolyData reader and their .pvd series."""
 import json
 
 import pytest
@@ -11,16 +12,23 @@ from test_bad_input import edit
 vtk = pytest.importorskip("vtk")
 
 
-@pytest.fixture(scope="module")
-def short_run(prepared_bed, tmp_path_factory):
+def run_short_bed(prepared_bed, tmp_path_factory, name, end_time, write_interval):
+    """A copy of the prepared bed run by the solver to end_time, written every write_interval."""
     import shutil
     from conftest import point_dem_scripts_at_repo
-    case = tmp_path_factory.mktemp("paraview") / "bed"
+    case = tmp_path_factory.mktemp(name) / "bed"
     shutil.copytree(prepared_bed, case, symlinks=True)
     point_dem_scripts_at_repo(case)
     cfd = case / "CFD"
-    edit(cfd / "system" / "runControl", r"^endTime\s+[^;]+;", "endTime 0.01;")
-    edit(cfd / "system" / "runControl", r"^writeInterval\s+[^;]+;", "writeInterval 0.005;")
+    edit(cfd / "system" / "runControl", r"^endTime\s+[^;]+;", f"endTime {end_time};")
+    edit(cfd / "system" / "runControl", r"^writeInterval\s+[^;]+;", f"writeInterval {write_interval};")
+    return case
+
+
+@pytest.fixture(scope="module")
+def short_run(prepared_bed, tmp_path_factory):
+    case = run_short_bed(prepared_bed, tmp_path_factory, "paraview", 0.01, 0.005)
+    cfd = case / "CFD"
     edit(case / "DEM" / "parameters.lmp", r"^variable dumpEvery .*$", "variable dumpEvery equal 500")
     run([str(SOLVER)], cwd=cfd, timeout=600)
     run(["/usr/bin/python3", str(ROOT / "tools" / "particles_series.py"), "../DEM/post/bed", "--dt", "1e-5"],
@@ -44,11 +52,80 @@ def test_particles_open_with_their_fluid_force(short_run):
     data = particles.GetPointData()
     names = {data.GetArrayName(i) for i in range(data.GetNumberOfArrays())}
     assert {"v", "f", "radius", "f_dragforce[1-3]"} <= names
-    force = data.GetArray("f_dragforce[1-3]")
-    fz = sum(force.GetTuple3(i)[2] for i in range(force.GetNumberOfTuples()))
-    # The fluid force acting during the DEM run that ends at t = 0.01 s was computed at the
-    # previous CFD step (0.0099 s); the dump stores it as float32.
-    assert fz == pytest.approx(rows[0.0099]["forceZ"], rel=1e-4)
+    # f_dragforce is what the solver pushes besides the implicit drag Ksl (uf - v) that
+    # LIGGGHTS evaluates itself (particleDrag implicitMixture): the total fluid force is in the
+    # solver's own particle files (next test), not in this dump.
+
+
+def test_particle_files_of_the_solver_hold_the_coupling_fields(short_run):
+    import xml.etree.ElementTree as ET
+    cfd = short_run / "CFD"
+    folder = cfd / "postProcessing" / "cfdDemCoupling" / "particles"
+    series = ET.parse(folder / "particles.pvd").getroot().find("Collection")
+    files = {float(d.get("timestep")): d.get("file") for d in series}
+    assert sorted(files) == pytest.approx([0.0, 0.005, 0.01])
+    reader = vtk.vtkXMLPolyDataReader()
+    reader.SetFileName(str(folder / files[0.01]))
+    reader.Update()
+    particles = reader.GetOutput()
+    row = {round(r["time"], 6): r for r in coupling_rows(cfd)}[0.01]
+    n = particles.GetNumberOfPoints()
+    assert n == row["nParticles"]
+    data = particles.GetPointData()
+    array = {name: data.GetArray(name) for name in
+             ("id", "diameter", "sizeClass", "velocity", "fluidForce", "fluidVelocity",
+              "fluidFraction", "processor")}
+    assert all(a is not None and a.GetNumberOfTuples() == n for a in array.values()), array
+    # Written from the step it belongs to, with 15 digits: the total fluid force is the log's.
+    force = [array["fluidForce"].GetTuple3(i) for i in range(n)]
+    for c, key in enumerate(("forceX", "forceY", "forceZ")):
+        assert sum(f[c] for f in force) == pytest.approx(row[key], rel=1e-9, abs=1e-12)
+    fraction = [array["fluidFraction"].GetValue(i) for i in range(n)]
+    assert min(fraction) >= row["alphaMin"] - 1e-12 and max(fraction) <= 1.0
+    assert {array["sizeClass"].GetValue(i) for i in range(n)} == {0}
+    assert {array["processor"].GetValue(i) for i in range(n)} == {0}
+
+
+@pytest.fixture(scope="module")
+def every_step_run(prepared_bed, tmp_path_factory):
+    case = run_short_bed(prepared_bed, tmp_path_factory, "paraview_steps", 0.002, 0.0001)
+    run([str(SOLVER)], cwd=case / "CFD", timeout=600)
+    return case
+
+
+def test_particle_fluid_velocity_is_the_host_cell_value(every_step_run):
+    # With cellValue interpolation the fluid velocity at a particle is U of the cell that holds
+    # it, here found independently with VTK's cell locator on the OpenFOAM reader's mesh. The
+    # force of the step that ends at t is computed before that step's fluid solve: from U of
+    # the previous step, t - deltaT.
+    cfd = every_step_run / "CFD"
+    particles_file = cfd / "postProcessing" / "cfdDemCoupling" / "particles" / "particles_0.002.vtp"
+    reader = vtk.vtkXMLPolyDataReader()
+    reader.SetFileName(str(particles_file))
+    reader.Update()
+    particles = reader.GetOutput()
+    fluid_velocity = particles.GetPointData().GetArray("fluidVelocity")
+    (cfd / "case.foam").write_text("")
+    foam = vtk.vtkOpenFOAMReader()
+    foam.SetFileName(str(cfd / "case.foam"))
+    foam.UpdateInformation()
+    foam.EnableAllCellArrays()
+    foam.UpdateTimeStep(0.0019)
+    foam.Update()
+    mesh = foam.GetOutput().GetBlock(0)
+    locator = vtk.vtkCellLocator()
+    locator.SetDataSet(mesh)
+    locator.BuildLocator()
+    U = mesh.GetCellData().GetArray("U")
+    values = set()
+    for i in range(particles.GetNumberOfPoints()):
+        cell = locator.FindCell(particles.GetPoint(i))
+        assert cell >= 0
+        # The OpenFOAM reader hands the field over as float32.
+        assert fluid_velocity.GetTuple3(i) == pytest.approx(U.GetTuple3(cell), abs=1e-12, rel=1e-6)
+        values.add(round(U.GetTuple3(cell)[2], 12))
+    # A field that varies from cell to cell, or the check could not tell cells apart.
+    assert len(values) > 20
 
 
 def test_fluid_fields_open_in_the_openfoam_reader(short_run):

@@ -27,18 +27,8 @@ CHECKS = ("completed", "finite", "volume", "fluid_fraction", "expectation")
 
 # (case, check) -> finding in docs/robustness.md
 KNOWN = {
-    ("inlet-5ms-open", "completed"):
-        "finding 1: the particle-side drag is explicit; at 5 m/s and deltaT 1e-4 s the coupling "
-        "oscillates and the U solve dies with SIGFPE",
-    ("squeezed-centre", "completed"):
-        "finding 1: a dense bed under a downward flow ramped to -1 m/s: the drag oscillates from "
-        "step to step at deltaT 1e-4 s (stable at 2e-5 s) and the U solve dies with SIGFPE",
-    ("dt-sphere-2tau", "expectation"):
-        "finding 1: deltaT = 2 tau_Stokes (2.2 tau of the Wen-Yu drag at Re 0.5) is past the "
-        "explicit limit dt < 2 tau; the sphere is shot out of the domain",
-    ("dt-sphere-10tau", "expectation"):
-        "finding 1: with deltaT = 10 tau_p the explicit particle-side drag amplifies the slip "
-        "9x per step; the sphere is shot out of the domain",
+    # None open in the CI subset: the four finding-1 cases (inlet-5ms-open, squeezed-centre,
+    # dt-sphere-2tau, dt-sphere-10tau) pass since particleDrag implicitMixture.
 }
 
 

@@ -6,7 +6,8 @@ use crate::{guard, vectors, vectors_mut};
 use coupling_core::drag::{ErgunWenYu, FluidProperties};
 use coupling_core::error::CouplingError;
 use coupling_core::forces::{
-    compute_forces, FluidAtParticles, ForceModel, ForceOutputs, VirtualMass,
+    compute_forces, split_for_implicit_drag, DragLinearisation, FluidAtParticles, ForceModel,
+    ForceOutputs, ImplicitDrag, VirtualMass,
 };
 use coupling_core::mesh::MeshView;
 use coupling_core::particles::ParticleView;
@@ -167,6 +168,40 @@ impl ForceSet {
                     drag[2] + explicit[2],
                 ],
             })
+        })
+    }
+
+    #[allow(clippy::too_many_arguments)]
+    pub fn split_for_implicit_drag(
+        &self,
+        mixture: bool,
+        fluid_fraction: &[f64],
+        velocities: &[f64],
+        force: &mut [f64],
+        fluid_velocity: &mut [f64],
+        ksl: &mut [f64],
+    ) -> Result<(), String> {
+        guard::run(|| {
+            let mode = if mixture {
+                ImplicitDrag::Mixture {
+                    with_pressure_gradient: self.needs().pressure_gradient,
+                }
+            } else {
+                ImplicitDrag::Particle
+            };
+            let inputs = DragLinearisation {
+                drag: &self.drag,
+                drag_coefficient: &self.drag_coefficient,
+                fluid_fraction,
+                velocity: vectors("velocities", velocities)?,
+            };
+            split_for_implicit_drag(
+                mode,
+                &inputs,
+                vectors_mut("force", force)?,
+                vectors_mut("fluid velocity", fluid_velocity)?,
+                ksl,
+            )
         })
     }
 

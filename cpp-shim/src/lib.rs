@@ -197,6 +197,19 @@ pub mod ffi {
             dt: f64,
             force: &mut [f64],
         ) -> Result<ForceSummary>;
+        /// For `fix couple/cfd/force/implicit`, in place: `force` (the last `compute`'s total,
+        /// N) less the implicit part, `fluid_velocity` (u at the particles, m/s) to the
+        /// velocity the implicit part relaxes to, `ksl` its coefficient (kg/s). `mixture`:
+        /// linearised for a bed moving as a whole, else for the particle alone.
+        fn split_for_implicit_drag(
+            self: &ForceSet,
+            mixture: bool,
+            fluid_fraction: &[f64],
+            velocities: &[f64],
+            force: &mut [f64],
+            fluid_velocity: &mut [f64],
+            ksl: &mut [f64],
+        ) -> Result<()>;
         /// Cell fields of the semi-implicit exchange from the last `compute`: Ksl (kg/(m^3 s)),
         /// Us (m/s) and the explicit source (N/m^3).
         #[allow(clippy::too_many_arguments)]

@@ -90,6 +90,8 @@ void Foam::checkCase
     }
 
     const word model(coupling.voidage().type());
+    const scalar alphaMin =
+        coupling.dict().subOrEmptyDict(model + "Props").getOrDefault<scalar>("alphaMin", 0.3);
     const scalar dtCfd = mesh.time().deltaTValue();
     const scalar dtDem = coupling.dem().demTimeStep();
     scalar youngs = 0, poisson = 0, density = 0;
@@ -120,7 +122,45 @@ void Foam::checkCase
                 .getOrDefault<scalar>("sizeRatioThreshold", 0.2);
             Info<< (ratio >= threshold ? " (diffused)" : " (PCM branch)");
         }
-        Info<< ", response time " << tauP << " s = " << tauP/dtCfd << " CFD steps";
+        // The shortest response time the run can meet: the viscous Ergun drag of a packed
+        // bed at the voidage model's alphaMin, m_p/k_d = rho_p d^2 alpha_f/(150 alpha_s mu).
+        const scalar tauBed =
+            rhoP*d*d*alphaMin/(150*(1 - alphaMin)*nu.value()*rho.value());
+        Info<< ", response time " << tauP << " s = " << tauP/dtCfd << " CFD steps"
+            << " (packed at alphaMin " << alphaMin << ": " << tauBed/dtCfd << ")";
+        // Stability of a bed moving as a whole (docs/robustness.md, finding 1): continuity
+        // makes the fluid counter-flow and the pressure follow the drag, so a particle
+        // relaxing by r = 1 - exp(-dt/tau) towards a fluid state one step old amplifies the
+        // motion unless r < 2 alpha_f^2 (forward Euler over the step, explicit: dt/tau < 2
+        // alpha_f^2). implicitMixture linearises that mode and leaves the DEM step's limit.
+        const scalar a2 = 2*sqr(alphaMin);
+        word held("CFD deltaT");
+        scalar step = dtCfd, limit = GREAT;
+        switch (coupling.particleDrag())
+        {
+            case cfdDemCoupling::particleDragForm::explicitForce:
+                limit = a2*tauBed;
+                break;
+            case cfdDemCoupling::particleDragForm::implicitParticle:
+                if (a2 < 1) limit = -tauBed*log(1 - a2);
+                break;
+            case cfdDemCoupling::particleDragForm::implicitMixture:
+                held = "DEM timestep";
+                step = dtDem;
+                limit = a2*tauBed;
+                break;
+        }
+        if (step > limit)
+        {
+            WarningInFunction
+                << held << " " << step << " s exceeds " << limit << " s, the stability limit of "
+                << "particleDrag " << coupling.dict().getOrDefault<word>("particleDrag", "implicitMixture")
+                << " for d = " << d << " m particles in a bed packed to alphaMin " << alphaMin
+                << " (response time " << tauBed << " s): dense regions may blow up. "
+                << (step == dtCfd ? "Use particleDrag implicitMixture or a shorter deltaT."
+                                  : "Shorten the DEM timestep.")
+                << endl;
+        }
         if (haveMaterial)
         {
             const scalar G = youngs/(2*(1 + poisson));

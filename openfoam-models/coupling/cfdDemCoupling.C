@@ -5,6 +5,7 @@
 #include "Pstream.H"
 #include "ops.H"
 #include "logFile.H"
+#include <algorithm>
 
 namespace
 {
@@ -41,16 +42,46 @@ namespace
         return int(index);
     }
 
+    // How LIGGGHTS applies the drag between two coupling steps (docs/models.md, particleDrag):
+    // explicit holds the force of the coupling instant, unstable for a CFD step above twice
+    // the particle response time; the implicit forms re-evaluate a linearised force at every
+    // DEM step (fix couple/cfd/force/implicit).
+    Foam::cfdDemCoupling::particleDragForm readParticleDrag(const Foam::dictionary& dict)
+    {
+        using form = Foam::cfdDemCoupling::particleDragForm;
+        const Foam::word name(dict.getOrDefault<Foam::word>("particleDrag", "implicitMixture"));
+        const Foam::wordList valid{"explicit", "implicit", "implicitMixture"};
+        const Foam::label index = valid.find(name);
+        if (index < 0)
+        {
+            Foam::unknownModel(dict, "particleDrag", name, valid);
+        }
+        return index == 0 ? form::explicitForce : index == 1 ? form::implicitParticle : form::implicitMixture;
+    }
+
     Foam::fileName restartName(const Foam::Time& runTime)
     {
         return "../DEM/restart/liggghts.restart." + runTime.timeName();
     }
 
     // A run continued from a written time reads the DEM restart of that time.
-    Foam::List<Foam::Pair<Foam::string>> demVariables(const Foam::Time& runTime)
+    // The force fix of liggghts-case/coupling.lmp follows particleDrag through couplingForceFix.
+    Foam::List<Foam::Pair<Foam::string>> demVariables
+    (
+        const Foam::Time& runTime,
+        bool implicitDrag
+    )
     {
         using namespace Foam;
         List<Pair<string>> vars;
+        vars.append
+        (
+            Pair<string>
+            (
+                "couplingForceFix",
+                implicitDrag ? "couple/cfd/force/implicit CrankNicolson 1.0" : "couple/cfd/force"
+            )
+        );
         if (runTime.value() > 0)
         {
             const fileName restart(restartName(runTime));
@@ -103,9 +134,16 @@ Foam::cfdDemCoupling::cfdDemCoupling
     ),
     forceModels_(forceModel::NewList(dict_, mesh, *forces_)),
     needs_(forces_->needs()),
-    dem_(readScript(dict_), demVariables(mesh.time())),
+    particleDrag_(readParticleDrag(dict_)),
+    dem_
+    (
+        readScript(dict_),
+        demVariables(mesh.time(), implicitDrag()),
+        implicitDrag()
+    ),
     startTimeName_(mesh.time().timeName()),
-    localBounds_(mesh.points(), false)
+    localBounds_(mesh.points(), false),
+    particles_(mesh)
 {
     localBounds_.inflate(1e-6);
     const scalar cfdStep = mesh.time().deltaTValue();
@@ -148,7 +186,6 @@ void Foam::cfdDemCoupling::resize(label nSlots)
     {
         cells_.setSize(nSlots, -1);
         particleVoidfraction_.setSize(nSlots, 1);
-        fluidVelocity_.setSize(nSlots, Zero);
         pressureGradient_.setSize(needs_.pressure_gradient ? nSlots : 0, Zero);
         fluidAcceleration_.setSize(needs_.fluid_acceleration ? nSlots : 0, Zero);
     }
@@ -251,7 +288,9 @@ void Foam::cfdDemCoupling::evolve
     times_.voidage = seconds(clock) - times_.dem - times_.locate;
 
     // 4. Interpolation and forces, only of the fields the enabled forces read.
-    interpolation_->interpolate(U, slots, flatMutable(fluidVelocity_));
+    // Straight into the DEM's array: with implicit drag LIGGGHTS takes it as uf.
+    rust::Slice<double> fluidVelocity(dem_.fluidVelocity(), size_t(3*nSlots));
+    interpolation_->interpolate(U, slots, fluidVelocity);
     if (needs_.pressure_gradient)
     {
         interpolation_->interpolate(fvc::grad(p)(), slots, flatMutable(pressureGradient_));
@@ -268,7 +307,8 @@ void Foam::cfdDemCoupling::evolve
         return forces_->compute
         (
             slots.positionSlice(), slots.velocitySlice(), slots.radiusSlice(), slots.cellSlice(),
-            flat(fluidVelocity_), flat(particleVoidfraction_), flat(pressureGradient_),
+            rust::Slice<const double>(fluidVelocity.data(), fluidVelocity.size()),
+            flat(particleVoidfraction_), flat(pressureGradient_),
             flat(fluidAcceleration_), dt, force
         );
     });
@@ -321,9 +361,54 @@ void Foam::cfdDemCoupling::evolve
         );
     }
 
+    // Particle file of a write time; the start state's is kept for writeStartParticles(), so
+    // that a -checkCase run writes nothing.
+    if (advanceDem && mesh_.time().writeTime())
+    {
+        particles_.write(slots, dem_.force(), dem_.fluidVelocity(), particleVoidfraction_);
+    }
+    else if (!advanceDem)
+    {
+        startForce_ = vectorField(nSlots);
+        startFluidVelocity_ = vectorField(nSlots);
+        std::copy(dem_.force(), dem_.force() + 3*nSlots, flatMutable(startForce_).data());
+        std::copy
+        (
+            dem_.fluidVelocity(), dem_.fluidVelocity() + 3*nSlots,
+            flatMutable(startFluidVelocity_).data()
+        );
+    }
+
+    if (implicitDrag())
+    {
+        checkedStep("implicit drag", [&]
+        {
+            forces_->split_for_implicit_drag
+            (
+                particleDrag_ == particleDragForm::implicitMixture,
+                flat(particleVoidfraction_), slots.velocitySlice(), force, fluidVelocity,
+                rust::Slice<double>(dem_.dragCoefficient(), size_t(nSlots))
+            );
+        });
+    }
     dem_.push();
     times_.forces = seconds(clock) - times_.dem - times_.locate - times_.voidage;
 
+}
+
+
+void Foam::cfdDemCoupling::writeStartParticles()
+{
+    if (startForce_.size() == cells_.size() && !particles_.written())
+    {
+        particles_.write
+        (
+            slots(), flat(startForce_).data(), flat(startFluidVelocity_).data(),
+            particleVoidfraction_
+        );
+    }
+    startForce_.clear();
+    startFluidVelocity_.clear();
 }
 
 

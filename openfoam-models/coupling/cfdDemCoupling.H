@@ -56,6 +56,7 @@ SourceFiles
 #include "interpolationModel.H"
 #include "forceModel.H"
 #include "couplingDiagnostics.H"
+#include "particleOutput.H"
 
 namespace Foam
 {
@@ -85,12 +86,20 @@ private:
     rust::Box<coupling::ForceSet> forces_;
     PtrList<forceModel> forceModels_;
     coupling::ForceNeeds needs_;
+public:
+
+    //- particleDrag: how the DEM applies the drag between coupling steps
+    enum class particleDragForm { explicitForce, implicitParticle, implicitMixture };
+
+private:
+
+    const particleDragForm particleDrag_;
     liggghtsCoupling dem_;
 
     // Per-slot scratch, resized only when the slot count changes
     labelList cells_;
     scalarField particleVoidfraction_;
-    vectorField fluidVelocity_, pressureGradient_, fluidAcceleration_;
+    vectorField pressureGradient_, fluidAcceleration_;
     vectorField explicitSourceField_;
 
     // Last step's totals
@@ -110,6 +119,12 @@ private:
 
     //- The paper's diagnostics, when couplingProperties has a diagnostics dictionary
     autoPtr<couplingDiagnostics> diagnostics_;
+
+    //- Particle files for ParaView at the write times
+    particleOutput particles_;
+
+    //- Fluid force and velocity of the start state, until writeStartParticles()
+    vectorField startForce_, startFluidVelocity_;
 
     void resize(label nSlots);
     void locate(const particleSlots& slots);
@@ -140,6 +155,10 @@ public:
         bool advanceDem = true
     );
 
+    //- Particle file of the start state, unless that time's was written
+    //  before (call after the case check, so that -checkCase writes nothing)
+    void writeStartParticles();
+
     //- Log the step (one row of coupling.csv) with the fluid solve's wall time [s]
     void finishStep(scalar fluidWallTime);
 
@@ -155,6 +174,9 @@ public:
 
     label nParticles() const { return nParticles_; }
     label couplingInterval() const { return couplingInterval_; }
+    //- True unless particleDrag explicit: the DEM re-evaluates the drag every DEM step
+    bool implicitDrag() const { return particleDrag_ != particleDragForm::explicitForce; }
+    particleDragForm particleDrag() const { return particleDrag_; }
     const dictionary& dict() const { return dict_; }
     const liggghtsCoupling& dem() const { return dem_; }
     const voidFractionModel& voidage() const { return *voidage_; }

@@ -19,13 +19,16 @@ struct Foam::liggghtsCoupling::implementation
     MPI_Comm comm = MPI_COMM_NULL;
     bool startedMpi = false;
     bool firstRun = true;
+    bool implicitDrag = false;
     int slots = 0;
-    // LIGGGHTS-allocated arrays (double** with contiguous rows): x, v, radius, force, torque.
+    // LIGGGHTS-allocated arrays (double** with contiguous rows).
     double** x = nullptr;
     double** v = nullptr;
     double** radius = nullptr;
     double** force = nullptr;
     double** torque = nullptr;
+    double** ksl = nullptr;
+    double** uf = nullptr;
 
     static void release(double**& array)
     {
@@ -40,6 +43,7 @@ struct Foam::liggghtsCoupling::implementation
     void allocate(int n)
     {
         release(x); release(v); release(radius); release(force); release(torque);
+        release(ksl); release(uf);
         // allocate_external aborts on a length below 1: keep one slot for an empty run.
         const int length = n < 1 ? 1 : n;
         allocate_external_double(x, 3, length, 0.0, lmp);
@@ -47,6 +51,8 @@ struct Foam::liggghtsCoupling::implementation
         allocate_external_double(radius, 1, length, 0.0, lmp);
         allocate_external_double(force, 3, length, 0.0, lmp);
         allocate_external_double(torque, 3, length, 0.0, lmp);
+        allocate_external_double(ksl, 1, length, 0.0, lmp);
+        allocate_external_double(uf, 3, length, 0.0, lmp);
         slots = n;
     }
 };
@@ -55,11 +61,13 @@ struct Foam::liggghtsCoupling::implementation
 Foam::liggghtsCoupling::liggghtsCoupling
 (
     const fileName& script,
-    const List<Pair<string>>& variables
+    const List<Pair<string>>& variables,
+    bool implicitDrag
 )
 :
     impl_(new implementation)
 {
+    impl_->implicitDrag = implicitDrag;
     int initialised = 0;
     MPI_Initialized(&initialised);
     if (!initialised)
@@ -100,6 +108,8 @@ Foam::liggghtsCoupling::~liggghtsCoupling()
     implementation::release(impl_->radius);
     implementation::release(impl_->force);
     implementation::release(impl_->torque);
+    implementation::release(impl_->ksl);
+    implementation::release(impl_->uf);
     if (impl_->lmp)
     {
         lammps_close(impl_->lmp);
@@ -195,11 +205,28 @@ double* Foam::liggghtsCoupling::force()
 }
 
 
+double* Foam::liggghtsCoupling::dragCoefficient()
+{
+    return impl_->ksl[0];
+}
+
+
+double* Foam::liggghtsCoupling::fluidVelocity()
+{
+    return impl_->uf[0];
+}
+
+
 void Foam::liggghtsCoupling::push()
 {
     if (impl_->slots > 0)
     {
         data_of_to_liggghts("dragforce", "vector-atom", impl_->lmp, impl_->force, "double");
+        if (impl_->implicitDrag)
+        {
+            data_of_to_liggghts("Ksl", "scalar-atom", impl_->lmp, impl_->ksl, "double");
+            data_of_to_liggghts("uf", "vector-atom", impl_->lmp, impl_->uf, "double");
+        }
         // transfer_torque no crashes 3.8.0: always hand over a zero torque.
         data_of_to_liggghts("hdtorque", "vector-atom", impl_->lmp, impl_->torque, "double");
     }

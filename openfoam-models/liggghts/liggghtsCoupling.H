@@ -44,11 +44,14 @@ public:
     //  (relative to the current working directory). Starts MPI if the
     //  serial OpenFOAM run did not. Each (name, value) pair becomes a
     //  command-line variable (-var name value), which the script's own
-    //  'variable name index ...' line does not override.
+    //  'variable name index ...' line does not override. With implicitDrag
+    //  the script's force fix is couple/cfd/force/implicit, which also takes
+    //  the per-particle drag coefficient and fluid velocity (push()).
     liggghtsCoupling
     (
         const fileName& script,
-        const List<Pair<string>>& variables
+        const List<Pair<string>>& variables,
+        bool implicitDrag
     );
 
     ~liggghtsCoupling();
@@ -82,10 +85,18 @@ public:
     //- [m], zero for an empty slot
     const double* radii() const;
 
-    //- Fluid force per slot [N], nSlots()*3 values, filled by the caller
+    //- Fluid force per slot [N], nSlots()*3 values, filled by the caller;
+    //  with implicitDrag the force less the drag
     double* force();
 
-    //- Hand the force array to the DEM (zero torque alongside)
+    //- Drag coefficient per slot [kg/s] (implicitDrag), nSlots() values
+    double* dragCoefficient();
+
+    //- Fluid velocity at each slot [m/s], nSlots()*3 values
+    double* fluidVelocity();
+
+    //- Hand the force array to the DEM (zero torque alongside), and with
+    //  implicitDrag the drag coefficients and fluid velocities
     void push();
 };
 

@@ -56,6 +56,7 @@ int main(int argc, char *argv[])
         Info<< "Case check done (-checkCase): no time step run.\nEnd\n" << endl;
         return 0;
     }
+    coupling.writeStartParticles();
 
     const scalar startTime = runTime.value();
     const scalar endTime = runTime.endTime().value();

@@ -19,6 +19,9 @@ namespace
     using namespace Foam;
 
     constexpr label nSatellites = 29;
+    // Added to the satellite count by the rank that hosts the particle (more than the 29 points
+    // any number of ranks can find).
+    constexpr label hostedMark = 1 << 20;
 
     rust::Box<coupling::Voidage> makeDivided(const dictionary& props)
     {
@@ -147,12 +150,18 @@ Foam::voidageTotals Foam::voidFractionModels::divided::compute
             cells[k] = near ? locatePoint(x + r*offsets_[k], cells[k], particles.cells[i]) : -1;
             if (cells[k] >= 0) ++count;
         }
-        if (found_.size()) found_[i] = count;
+        // The rank hosting the particle (exactly one, or none if it is outside the mesh)
+        // marks it, so that one sum over the ranks gives both the count and that it is hosted.
+        if (found_.size()) found_[i] = count + (particles.cells[i] >= 0 ? hostedMark : 0);
     }
     if (Pstream::parRun())
     {
         Pstream::listCombineGather(found_, plusEqOp<label>());
         Pstream::listCombineScatter(found_);
+        for (label& f : found_)
+        {
+            f = f >= hostedMark ? f - hostedMark : -1;
+        }
     }
 
     const voidageTotals totals = checkedStep("divided voidage", [&]

@@ -7,15 +7,18 @@
 //! | `Archimedes` | [`ForceModel::Archimedes`] | -rho_f V_p g |
 //! | `virtualMass` | [`ForceModel::VirtualMass`] | C_vm rho_f V_p (Du/Dt - dv/dt) (eq 12, physical sign) |
 //!
-//! [`compute_forces`] evaluates a list of models for all particles at once.
+//! [`compute_forces`] evaluates a list of models for all particles at once;
+//! [`split_for_implicit_drag`] splits its result for a DEM that evaluates the drag itself.
 
 pub mod archimedes;
 pub mod compute;
 pub mod drag_force;
+pub mod implicit_drag;
 pub mod model;
 pub mod pressure_gradient;
 pub mod virtual_mass;
 
 pub use compute::{compute_forces, FluidAtParticles, ForceOutputs};
+pub use implicit_drag::{split_for_implicit_drag, DragLinearisation, ImplicitDrag};
 pub use model::{ForceModel, ForceModelSettings, VALID_NAMES};
 pub use virtual_mass::VirtualMass;

@@ -109,7 +109,8 @@ impl DividedVoidage {
     ///
     /// `satellite_cells` has 29 entries per particle (particle-major). `found` is empty (serial:
     /// the points with a cell here are all there are) or has one entry per particle: the number of
-    /// its points located on any rank. The report's `particle_volume` is the volume of the
+    /// its points located on any rank, or -1 if no rank hosts the particle. A particle without a
+    /// host cell on any rank deposits nothing, as with [`crate::voidage::centre`]. The report's `particle_volume` is the volume of the
     /// particles hosted here; in parallel part of it may sit in other ranks' cells (the sums over
     /// the ranks match).
     ///
@@ -155,12 +156,14 @@ impl DividedVoidage {
                 .filter(|&&c| c >= 0)
                 .count()
         };
-        if let Some(index) = (0..found.len()).find(|&i| found[i] < local_count(i) as i32) {
+        if let Some(index) = (0..found.len()).find(|&i| {
+            found[i] < local_count(i) as i32 && !(found[i] == -1 && particles.cells[i] < 0)
+        }) {
             return Err(CouplingError::InvalidValue {
                 what: "found",
                 index,
                 value: f64::from(found[index]),
-                valid: "[points located on this rank, inf)",
+                valid: "[points located on this rank, inf), or -1 for a particle no rank hosts",
             });
         }
 
@@ -168,7 +171,14 @@ impl DividedVoidage {
         let mut particle_volume = 0.0;
         let mut located = 0;
         for i in 0..n {
-            if particles.radii[i] <= 0.0 {
+            // A particle no rank hosts (its centre outside the mesh) is lost, as with the
+            // other models: none of its points deposit volume.
+            let hosted = if found.is_empty() {
+                particles.cells[i] >= 0
+            } else {
+                found[i] >= 0
+            };
+            if particles.radii[i] <= 0.0 || !hosted {
                 continue;
             }
             let share = particles.volume(i) / SATELLITES as f64;
@@ -224,6 +234,24 @@ mod tests {
         }
     }
 
+    /// Satellite cells of every particle of `view` (particle-major, -1 outside the box).
+    fn locate_satellites(
+        model: &DividedVoidage,
+        view: &ParticleView,
+        m: &BoxMesh,
+        h: f64,
+    ) -> Vec<i32> {
+        let mut sat = vec![-1; SATELLITES * view.len()];
+        let mut pts = [[0.0; 3]; SATELLITES];
+        for i in 0..view.len() {
+            model.satellites_of(view, i, &mut pts);
+            for (k, p) in pts.iter().enumerate() {
+                sat[SATELLITES * i + k] = locate(m, h, *p);
+            }
+        }
+        sat
+    }
+
     #[test]
     fn offsets_have_sphere_moments() {
         let o = satellite_offsets();
@@ -251,14 +279,7 @@ mod tests {
         let radii = [h, 0.5 * h];
         let cells = [m.cell(3, 3, 3) as i32, m.cell(0, 2, 2) as i32];
         let view = ParticleView::new(&pos, &pos, &radii, &cells).unwrap();
-        let mut sat = vec![-1; SATELLITES * 2];
-        let mut pts = [[0.0; 3]; SATELLITES];
-        for i in 0..2 {
-            model.satellites_of(&view, i, &mut pts);
-            for (k, p) in pts.iter().enumerate() {
-                sat[SATELLITES * i + k] = locate(&m, h, *p);
-            }
-        }
+        let sat = locate_satellites(&model, &view, &m, h);
         assert!(
             sat[SATELLITES..].contains(&-1),
             "test needs a point outside"
@@ -305,6 +326,40 @@ mod tests {
         assert!(model
             .compute(&view, &m.volumes, &sat[1..], &[], &mut alpha2, &mut pa)
             .is_err());
+    }
+
+    /// A particle whose centre is outside the mesh (lost) but whose sphere reaches into it
+    /// deposits nothing, serially and with `found` = -1, so the field holds exactly the volume
+    /// of the located particles (docs/robustness.md, finding 3).
+    #[test]
+    fn a_lost_particle_deposits_none_of_its_inside_points() {
+        let h = 0.01;
+        let m = BoxMesh::new(4, 4, 4, h);
+        let model = DividedVoidage::new(0.3).unwrap();
+        let pos = [[-0.3 * h, 2.0 * h, 2.0 * h], [2.5 * h, 2.5 * h, 2.5 * h]];
+        let radii = [h, 0.4 * h];
+        let cells = [-1, m.cell(2, 2, 2) as i32];
+        let view = ParticleView::new(&pos, &pos, &radii, &cells).unwrap();
+        let sat = locate_satellites(&model, &view, &m, h);
+        assert!(
+            sat[..SATELLITES].iter().any(|&c| c >= 0),
+            "test needs inside points"
+        );
+        for found in [vec![], vec![-1, SATELLITES as i32]] {
+            let mut alpha = vec![0.0; m.volumes.len()];
+            let mut pa = [0.0; 2];
+            let rep = model
+                .compute(&view, &m.volumes, &sat, &found, &mut alpha, &mut pa)
+                .unwrap();
+            let solid: f64 = alpha
+                .iter()
+                .zip(&m.volumes)
+                .map(|(a, v)| (1.0 - a) * v)
+                .sum();
+            assert_eq!(rep.located, 1);
+            assert!((rep.particle_volume - view.volume(1)).abs() <= 1e-15 * view.volume(1));
+            assert!((solid + rep.clipped_volume - view.volume(1)).abs() < 1e-12 * view.volume(1));
+        }
     }
 
     /// Split the box in two "ranks" along x: each deposits its own points, the host adds the rest;
