@@ -64,9 +64,11 @@ def test_continued_run_matches_the_uninterrupted_one(runs):
     assert a[0.04]["nParticles"] == b[0.04]["nParticles"] == a[0.0001]["nParticles"]
     # Before the restart the two runs are the same computation, to the last digit.
     assert a[0.02]["dragZ"] == first[0.02]["dragZ"]
-    # After it they differ by the ASCII write precision of the fields (8 digits) and the
-    # first forces, computed from the written state: the drag on the bed within 0.1 %, the
-    # inlet pressure averaged over the last 5 ms within 2 %.
+    # After it they differ by LIGGGHTS' backward-Euler drag increment of the last DEM step,
+    # which a run set up from a restart does not carry (docs/models.md, "Continuing a run";
+    # the fields are written with 17 digits, the pushed forces come from the restart):
+    # measured 3e-4 in the bed drag at the first step and 0.4-1 % in the inlet pressure.
+    # Asserted: the drag within 0.1 %, the inlet pressure averaged over the last 5 ms within 2 %.
     assert b[0.04]["dragZ"] == pytest.approx(a[0.04]["dragZ"], rel=1e-3)
     pa, pb = inlet_pressure(whole), inlet_pressure(split)
     window = [t for t in pa if t > 0.035]

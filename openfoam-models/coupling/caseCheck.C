@@ -132,34 +132,31 @@ void Foam::checkCase
         // makes the fluid counter-flow and the pressure follow the drag, so a particle
         // relaxing by r = 1 - exp(-dt/tau) towards a fluid state one step old amplifies the
         // motion unless r < 2 alpha_f^2 (forward Euler over the step, explicit: dt/tau < 2
-        // alpha_f^2). implicitMixture linearises that mode and leaves the DEM step's limit.
+        // alpha_f^2). implicitMixture linearises that mode, and the DEM integrates it backward
+        // Euler (CrankNicolson 1.0): no limit of its own.
         const scalar a2 = 2*sqr(alphaMin);
-        word held("CFD deltaT");
-        scalar step = dtCfd, limit = GREAT;
-        switch (coupling.particleDrag())
+        scalar limit = GREAT;
+        if (coupling.particleDrag() == cfdDemCoupling::particleDragForm::explicitForce)
         {
-            case cfdDemCoupling::particleDragForm::explicitForce:
-                limit = a2*tauBed;
-                break;
-            case cfdDemCoupling::particleDragForm::implicitParticle:
-                if (a2 < 1) limit = -tauBed*log(1 - a2);
-                break;
-            case cfdDemCoupling::particleDragForm::implicitMixture:
-                held = "DEM timestep";
-                step = dtDem;
-                limit = a2*tauBed;
-                break;
+            limit = a2*tauBed;
         }
-        if (step > limit)
+        else if
+        (
+            coupling.particleDrag() == cfdDemCoupling::particleDragForm::implicitParticle
+         && a2 < 1
+        )
+        {
+            limit = -tauBed*log(1 - a2);
+        }
+        if (dtCfd > limit)
         {
             WarningInFunction
-                << held << " " << step << " s exceeds " << limit << " s, the stability limit of "
-                << "particleDrag " << coupling.dict().getOrDefault<word>("particleDrag", "implicitMixture")
+                << "CFD deltaT " << dtCfd << " s exceeds " << limit << " s, the stability limit "
+                << "of particleDrag "
+                << coupling.dict().getOrDefault<word>("particleDrag", "implicitMixture")
                 << " for d = " << d << " m particles in a bed packed to alphaMin " << alphaMin
-                << " (response time " << tauBed << " s): dense regions may blow up. "
-                << (step == dtCfd ? "Use particleDrag implicitMixture or a shorter deltaT."
-                                  : "Shorten the DEM timestep.")
-                << endl;
+                << " (response time " << tauBed << " s): dense regions may blow up. Use "
+                << "particleDrag implicitMixture or a shorter deltaT." << endl;
         }
         if (haveMaterial)
         {

@@ -391,7 +391,13 @@ void Foam::cfdDemCoupling::evolve
             );
         });
     }
-    dem_.push();
+    // A continued run's start state keeps the arrays the DEM restart brought back (dragforce,
+    // Ksl, uf: what the uninterrupted run pushed at this time, computed with the fluid of the
+    // step before); pushing the ones just recomputed from the written fluid would differ.
+    if (advanceDem || mesh_.time().value() <= 0)
+    {
+        dem_.push();
+    }
     times_.forces = seconds(clock) - times_.dem - times_.locate - times_.voidage;
 
 }
