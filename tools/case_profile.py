@@ -5,7 +5,10 @@
 
 Prints one Markdown table row: mean wall time per step (ms) of the DEM run, locate, voidage,
 forces (interpolation + forces + exchange fields + diagnostics), fluid (PISO), the total, and the
-share of the coupling layer (locate + voidage + forces) in the total. The first N steps (default
+share of the coupling layer (locate + voidage + forces) in the total; for logs that have them, the
+parts of forces: interpolation (with the grad p and Du/Dt fields it needs), the force models,
+the exchange fields (with smoothExchange) and the rest (diagnostics, particle files, the
+implicit-drag split and the push to LIGGGHTS). The first N steps (default
 10: octree build, first allocation) are skipped.
 """
 import glob
@@ -37,11 +40,25 @@ def main(argv):
     total = sum(mean.values())
     layer = mean["wallLocate"] + mean["wallVoidage"] + mean["wallForces"]
     particles = int(data[-1]["nParticles"])
-    print("| case | particles | steps | DEM ms | locate ms | voidage ms | forces ms | fluid ms | total ms | coupling layer |")
-    print("|---|---|---|---|---|---|---|---|---|---|")
-    print(f"| {label} | {particles} | {len(data)} | " + " | ".join(f"{mean[k]:.3f}" for k in keys)
-          + f" | {total:.3f} | {100 * layer / total:.1f} % |")
-
+    header = ("| case | particles | steps | DEM ms | locate ms | voidage ms | forces ms | fluid ms "
+              "| total ms | coupling layer |")
+    cells = [f"{mean[k]:.3f}" for k in keys]
+    parts = ["wallInterpolate", "wallExchange", "wallDiagnostics"]
+    if all(k in data[0] for k in parts):
+        # Logs since the finer split: forces = interpolation + force models + exchange + rest.
+        part = {k: 1e3 * sum(r[k] for r in data) / len(data) for k in parts}
+        models = mean["wallForces"] - sum(part.values())
+        header += " interp. ms | force models ms | exchange ms | diagnostics + push ms |"
+        tail = [f"{part['wallInterpolate']:.3f}", f"{models:.3f}", f"{part['wallExchange']:.3f}",
+                f"{part['wallDiagnostics']:.3f}"]
+    else:
+        tail = None
+    print(header)
+    print("|" + "---|" * (header.count("|") - 1))
+    row = f"| {label} | {particles} | {len(data)} | " + " | ".join(cells) + f" | {total:.3f} | {100 * layer / total:.1f} % |"
+    if tail:
+        row += " " + " | ".join(tail) + " |"
+    print(row)
 
 if __name__ == "__main__":
     main(sys.argv[1:])

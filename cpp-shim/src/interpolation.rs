@@ -3,17 +3,24 @@
 
 use crate::{guard, vectors, vectors_mut};
 use coupling_core::error::CouplingError;
-use coupling_core::interpolation::{CellCentreIndex, SizeWeighted, PARTIAL_WIDTH};
+use coupling_core::interpolation::{
+    CellCentreIndex, SizeWeighted, SizeWeightedStencil, PARTIAL_WIDTH,
+};
 use coupling_core::particles::ParticleView;
 
 pub struct SizeWeightedInterpolation {
     index: CellCentreIndex,
+    /// The search of the last positions, reused by the other fields of the same step.
+    stencil: SizeWeightedStencil,
 }
 
 pub fn new_size_weighted(cell_centres: &[f64]) -> Result<Box<SizeWeightedInterpolation>, String> {
     guard::run(|| {
         let index = CellCentreIndex::new(vectors("cell centres", cell_centres)?)?;
-        Ok::<_, CouplingError>(Box::new(SizeWeightedInterpolation { index }))
+        Ok::<_, CouplingError>(Box::new(SizeWeightedInterpolation {
+            index,
+            stencil: SizeWeightedStencil::new(),
+        }))
     })
 }
 
@@ -36,7 +43,7 @@ fn partial_rows(flat: &[f64]) -> Result<&[[f64; PARTIAL_WIDTH]], CouplingError> 
 
 impl SizeWeightedInterpolation {
     pub fn partial_sums(
-        &self,
+        &mut self,
         positions: &[f64],
         radii: &[f64],
         cells: &[i32],
@@ -56,7 +63,7 @@ impl SizeWeightedInterpolation {
                     found: len,
                 });
             }
-            SizeWeighted::partial_sums_vector(
+            self.stencil.partial_sums_vector(
                 &particles,
                 &self.index,
                 vectors("field", field)?,

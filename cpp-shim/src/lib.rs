@@ -147,9 +147,10 @@ pub mod ffi {
         fn new_size_weighted(cell_centres: &[f64]) -> Result<Box<SizeWeightedInterpolation>>;
         /// Values per slot of the partial sums.
         fn size_weighted_partial_width() -> usize;
-        /// Per-slot partial sums over this rank's cells (to be summed over the ranks).
+        /// Per-slot partial sums over this rank's cells (to be summed over the ranks); the
+        /// search is reused while positions and radii are those of the previous call.
         fn partial_sums(
-            self: &SizeWeightedInterpolation,
+            self: &mut SizeWeightedInterpolation,
             positions: &[f64],
             radii: &[f64],
             cells: &[i32],

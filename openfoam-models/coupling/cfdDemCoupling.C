@@ -143,6 +143,7 @@ Foam::cfdDemCoupling::cfdDemCoupling
     ),
     startTimeName_(mesh.time().timeName()),
     localBounds_(mesh.points(), false),
+    search_(mesh, polyMesh::FACE_PLANES),
     particles_(mesh)
 {
     localBounds_.inflate(1e-6);
@@ -208,7 +209,9 @@ Foam::label Foam::cfdDemCoupling::findHostCell(const point& p, label previous) c
     // A point outside this rank's own box cannot be in its cells: in parallel this spares the
     // octree search for every particle another rank holds.
     if (!localBounds_.contains(p)) return -1;
-    return mesh_.findCell(p, mode);
+    // The octree of the cells (built on the first call, kept for the static mesh): polyMesh's
+    // own FACE_PLANES search scans every cell, twice for a point outside the mesh.
+    return search_.findCell(p, -1, true);
 }
 
 
@@ -297,9 +300,12 @@ void Foam::cfdDemCoupling::evolve
     }
     if (needs_.fluid_acceleration)
     {
-        const volVectorField DUDt(fvc::ddt(U) + fvc::div(phi/fvc::interpolate(voidfraction), U) - fvc::div(phi/fvc::interpolate(voidfraction))*U);
+        // Du/Dt = dU/dt + (u . grad) U, with u = phi/alpha_f on the faces (one interpolation).
+        const surfaceScalarField phiU(phi/fvc::interpolate(voidfraction));
+        const volVectorField DUDt(fvc::ddt(U) + fvc::div(phiU, U) - fvc::div(phiU)*U);
         interpolation_->interpolate(DUDt, slots, flatMutable(fluidAcceleration_));
     }
+    times_.interpolate = seconds(clock) - times_.dem - times_.locate - times_.voidage;
     rust::Slice<double> force(dem_.force(), size_t(3*nSlots));
     const scalar dt = mesh_.time().deltaTValue();
     forceTotals_ = checkedStep("fluid forces", [&]
@@ -312,6 +318,8 @@ void Foam::cfdDemCoupling::evolve
             flat(fluidAcceleration_), dt, force
         );
     });
+
+    const scalar forcesDone = seconds(clock);
 
     // 5. Exchange fields for the semi-implicit fluid momentum equation.
     checkedStep("exchange fields", [&]
@@ -352,6 +360,8 @@ void Foam::cfdDemCoupling::evolve
     reduce(clippedCells, sumOp<label>());
     voidTotals_.clipped_cells = size_t(clippedCells);
 
+    const scalar exchangeDone = seconds(clock);
+    times_.exchange = exchangeDone - forcesDone;
     if (diagnostics_.valid())
     {
         diagnostics_->update
@@ -399,6 +409,7 @@ void Foam::cfdDemCoupling::evolve
         dem_.push();
     }
     times_.forces = seconds(clock) - times_.dem - times_.locate - times_.voidage;
+    times_.diagnostics = seconds(clock) - exchangeDone;
 
 }
 
@@ -441,7 +452,8 @@ void Foam::cfdDemCoupling::writeRow()
             << "time,nParticles,nLost,alphaMin,alphaMax,solidVolume,fieldSolidVolume,clippedVolume,clippedCells,"
             << "maxSolidFractionUnclipped,dragX,dragY,dragZ,forceX,forceY,forceZ,"
             << "fluidMomentumX,fluidMomentumY,fluidMomentumZ,momentumBalanceError,"
-            << "wallDEM,wallLocate,wallVoidage,wallForces,wallFluid" << nl;
+            << "wallDEM,wallLocate,wallVoidage,wallForces,wallFluid,"
+            << "wallInterpolate,wallExchange,wallDiagnostics" << nl;
     }
 
     const vector exchanged(forceTotals_.exchanged[0], forceTotals_.exchanged[1], forceTotals_.exchanged[2]);
@@ -459,7 +471,8 @@ void Foam::cfdDemCoupling::writeRow()
         << fluidMomentum_.x() << ',' << fluidMomentum_.y() << ',' << fluidMomentum_.z() << ','
         << balance << ','
         << times_.dem << ',' << times_.locate << ',' << times_.voidage << ',' << times_.forces << ','
-        << times_.fluid << nl;
+        << times_.fluid << ',' << times_.interpolate << ',' << times_.exchange << ','
+        << times_.diagnostics << nl;
     os.flush();
 }
 

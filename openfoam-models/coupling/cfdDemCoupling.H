@@ -49,6 +49,7 @@ SourceFiles
 #include "surfaceFields.H"
 #include "IOdictionary.H"
 #include "boundBox.H"
+#include "meshSearch.H"
 #include "OFstream.H"
 #include "particleSlots.H"
 #include "liggghtsCoupling.H"
@@ -69,6 +70,10 @@ public:
     struct stageTimes
     {
         scalar dem = 0, locate = 0, voidage = 0, forces = 0, fluid = 0;
+        //- Parts of forces: interpolation (with the grad p and Du/Dt fields), the exchange
+        //  fields (with smoothExchange and the momentum balance), and the diagnostics,
+        //  particle files, implicit-drag split and push; the rest is the force models
+        scalar interpolate = 0, exchange = 0, diagnostics = 0;
     };
 
 private:
@@ -116,6 +121,9 @@ private:
 
     //- This rank's mesh bounding box (slightly inflated), to skip searches for off-rank points
     boundBox localBounds_;
+
+    //- Octree search of the host cell of a particle that left its cell's neighbourhood
+    meshSearch search_;
 
     //- The paper's diagnostics, when couplingProperties has a diagnostics dictionary
     autoPtr<couplingDiagnostics> diagnostics_;

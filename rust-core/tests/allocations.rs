@@ -14,6 +14,7 @@ use std::cell::Cell;
 use common::{random_cloud, satellite_cells, BoxMesh, SplitMix64};
 use coupling_core::diagnostics;
 use coupling_core::forces::VirtualMass;
+use coupling_core::interpolation::{SizeWeightedStencil, PARTIAL_WIDTH};
 use coupling_core::particles::sphere_volume;
 use coupling_core::{
     cell_value_scalar, cell_value_vector, compute_forces, exchange_fields, fluid_momentum_source,
@@ -185,6 +186,18 @@ fn interpolation_forces_exchange_and_diagnostics_allocate_nothing_per_step() {
     assert_steady_state_allocation_free("SizeWeighted::interpolate_scalar", |call| {
         let p = s.clouds[call % 2].view();
         SizeWeighted::interpolate_scalar(&p, &index, &alpha_cell, &mut alpha).unwrap()
+    });
+    // The stencil kept between fields and rebuilt when the particles move (the clouds
+    // alternate): neither allocates once its buffers have grown.
+    let mut stencil = SizeWeightedStencil::new();
+    let mut partial = vec![[0.0; PARTIAL_WIDTH]; n];
+    assert_steady_state_allocation_free("SizeWeightedStencil::partial_sums_vector", |call| {
+        let p = s.clouds[(call / 2) % 2].view();
+        let field = if call % 2 == 0 { &u_cell } else { &grad_p_cell };
+        stencil
+            .partial_sums_vector(&p, &index, field, &mut partial)
+            .unwrap();
+        stencil.searches()
     });
     let mut weights = Vec::with_capacity(64);
     assert_steady_state_allocation_free("SizeWeighted::weights (reused Vec)", |call| {

@@ -307,7 +307,7 @@ diffusionProps
     alphaMin           0.3;
     bandwidth          2;              // kernel bandwidth b / d
     sizeRatioThreshold 0.2;            // d / dx below this: (almost) no diffusion (PCM)
-    diffusionSteps     20;
+    diffusionSteps     1;              // minimum sub-steps: the stability limit decides
     form               conservative;
 }
 

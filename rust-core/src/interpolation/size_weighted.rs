@@ -153,7 +153,7 @@ impl CellCentreIndex {
 
     /// Calls `visit(cell, distance)` for every cell centre with |x - x_c| <= r, in bucket order
     /// and increasing cell index within a bucket.
-    fn for_each_inside(&self, x: [f64; 3], r: f64, mut visit: impl FnMut(usize, f64)) {
+    pub(crate) fn for_each_inside(&self, x: [f64; 3], r: f64, mut visit: impl FnMut(usize, f64)) {
         let lo = [0, 1, 2].map(|a| self.axis_bucket(a, x[a] - r));
         let hi = [0, 1, 2].map(|a| self.axis_bucket(a, x[a] + r));
         let p = Vector3::from(x);
@@ -342,10 +342,7 @@ impl SizeWeighted {
         field: &[[f64; 3]],
         partial: &mut [[f64; PARTIAL_WIDTH]],
     ) -> Result<()> {
-        particles.check_lengths()?;
-        check_len("field", index.n_cells(), field.len())?;
-        check_len("partial", particles.len(), partial.len())?;
-        check_finite3("field", field)?;
+        check_partial_inputs(particles, index, field, partial.len())?;
         for (i, out) in partial.iter_mut().enumerate() {
             *out = [0.0; PARTIAL_WIDTH];
             let (x, r) = (particles.positions[i], particles.radii[i]);
@@ -411,6 +408,19 @@ impl SizeWeighted {
         }
         Ok(())
     }
+}
+
+/// The checks of the partial-sum step: lengths and a finite field.
+pub(crate) fn check_partial_inputs(
+    particles: &ParticleView,
+    index: &CellCentreIndex,
+    field: &[[f64; 3]],
+    n_partial: usize,
+) -> Result<()> {
+    particles.check_lengths()?;
+    check_len("field", index.n_cells(), field.len())?;
+    check_len("partial", particles.len(), n_partial)?;
+    check_finite3("field", field)
 }
 
 fn check_inputs(particles: &ParticleView, index: &CellCentreIndex, n_out: usize) -> Result<()> {
