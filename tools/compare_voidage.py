@@ -73,6 +73,12 @@ def main():
                        f"{'yes' if p['all'] else 'no'} |")
                 print(row, flush=True)
                 lines.append(row)
+    # keep the settling-sphere section that tools/sphere_comparison.py maintains in the same file
+    kept = ""
+    if os.path.isfile(args.out):
+        old = open(args.out).read()
+        if "<!-- sphere-comparison:begin -->" in old:
+            kept = "\n" + old[old.index("<!-- sphere-comparison:begin -->"):]
     with open(args.out, "w") as f:
         f.write("# Voidage models in the coupled fluidised bed\n\n"
                 f"Made by `tools/compare_voidage.py --diameters {' '.join(f'{d:g}' for d in args.diameters)}` "
@@ -80,7 +86,7 @@ def main():
                 "The tutorial `fluidisedBed` with `--short` (inlet ramp 0 -> 40 mm/s over 0.6 s); "
                 "errors against the bed's buoyant weight per area, Ergun at the bed's voidage, and the "
                 "Ergun/bed-weight intersection (acceptance of the d = 2 mm case: 5 %, 10 %, 15 %).\n\n")
-        f.write("\n".join(lines) + "\n")
+        f.write("\n".join(lines) + "\n" + kept)
 
 
 if __name__ == "__main__":

@@ -117,8 +117,11 @@ def main():
     v_sn = analytic.terminal_velocity(d, rho_p, rho_f, mu, G, alpha_f=1.0)
     v_cell = dx ** 3
     alpha_pcm = analytic.pcm_fluid_fraction(d, v_cell)
-    v_wy = analytic.terminal_velocity(d, rho_p, rho_f, mu, G, alpha_f=alpha_pcm)
-    v_wy_265 = analytic.terminal_velocity(d, rho_p, rho_f, mu, G, alpha_f=alpha_pcm, exponent=2.65)
+    # above d/dx = 1.24 one sphere does not fit in its cell (alpha_pcm <= 0): no Wen-Yu/PCM value
+    v_wy = v_wy_265 = None
+    if alpha_pcm > 0:
+        v_wy = analytic.terminal_velocity(d, rho_p, rho_f, mu, G, alpha_f=alpha_pcm)
+        v_wy_265 = analytic.terminal_velocity(d, rho_p, rho_f, mu, G, alpha_f=alpha_pcm, exponent=2.65)
     t_relax = analytic.relaxation_time_settling(d, rho_p, rho_f, mu, G)
     t0 = a.plateau_from if a.plateau_from is not None else max(0.5 * t[-1], 8.0 * t_relax)
     win = t >= t0
@@ -129,7 +132,7 @@ def main():
     reach = np.nonzero(speed >= 0.95 * v_meas)[0]
     t95 = float(t[reach[0]]) if reach.size else None
     err_sn = (v_meas - v_sn) / v_sn
-    err_wy = (v_meas - v_wy) / v_wy
+    err_wy = None if v_wy is None else (v_meas - v_wy) / v_wy
 
     summary = {
         "case": "settlingSphere",
@@ -171,7 +174,8 @@ def main():
     fig, ax = plt.subplots(figsize=(7.0, 4.6))
     ax.plot(t, speed * 1e3, color="C0", lw=1.0, label="CFD-DEM settling speed $-v_z$")
     ax.axhline(v_sn * 1e3, color="k", ls="--", label="Schiller-Naumann, $\\alpha_f$ = 1: %.1f mm/s" % (v_sn * 1e3))
-    ax.axhline(v_wy * 1e3, color="C3", ls=":", label="Wen-Yu at PCM $\\alpha_f$ = %.4f: %.1f mm/s" % (alpha_pcm, v_wy * 1e3))
+    if v_wy is not None:
+        ax.axhline(v_wy * 1e3, color="C3", ls=":", label="Wen-Yu at PCM $\\alpha_f$ = %.4f: %.1f mm/s" % (alpha_pcm, v_wy * 1e3))
     ax.axhline(v_meas * 1e3, color="C0", ls="-.", lw=0.8, label="measured plateau: %.1f mm/s (%+.1f %%)" % (v_meas * 1e3, 100 * err_sn))
     ax.axvspan(t0, t[-1], color="C0", alpha=0.08, label="plateau window")
     ax.set_xlabel("time t (s)")
@@ -184,9 +188,10 @@ def main():
     fig.tight_layout()
     fig.savefig(os.path.join(out, "velocity.png"), dpi=130)
     plt.close(fig)
-    print("postprocess.py: terminal velocity %.2f mm/s (std %.2f), Schiller-Naumann %.2f mm/s (%+.1f %%), "
-          "Wen-Yu at PCM alpha %.4f: %.2f mm/s (%+.1f %%)" % (v_meas * 1e3, v_std * 1e3, v_sn * 1e3, 100 * err_sn,
-                                                              alpha_pcm, v_wy * 1e3, 100 * err_wy))
+    wy = ("no Wen-Yu/PCM value (PCM alpha %.3f <= 0)" % alpha_pcm if v_wy is None else
+          "Wen-Yu at PCM alpha %.4f: %.2f mm/s (%+.1f %%)" % (alpha_pcm, v_wy * 1e3, 100 * err_wy))
+    print("postprocess.py: terminal velocity %.2f mm/s (std %.2f), Schiller-Naumann %.2f mm/s (%+.1f %%), %s"
+          % (v_meas * 1e3, v_std * 1e3, v_sn * 1e3, 100 * err_sn, wy))
 
 
 if __name__ == "__main__":
