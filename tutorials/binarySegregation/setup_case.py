@@ -309,6 +309,7 @@ diffusionProps
     sizeRatioThreshold 0.2;            // d / dx below this: (almost) no diffusion (PCM)
     diffusionSteps     1;              // minimum sub-steps: the stability limit decides
     form               conservative;
+    smoothExchange     no;             // as the paper: only the voidage is diffused
 }
 
 interpolationModel %s;

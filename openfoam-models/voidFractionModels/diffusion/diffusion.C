@@ -62,7 +62,7 @@ namespace
         const scalar bandwidth = props.getOrDefault<scalar>("bandwidth", defaultBandwidth);
         const scalar threshold = props.getOrDefault<scalar>("sizeRatioThreshold", 0.2);
         const label steps = props.getOrDefault<label>("diffusionSteps", 1);
-        const word form = props.getOrDefault<word>("form", "paper");
+        const word form = props.getOrDefault<word>("form", "conservative");
         const wordList forms{"paper", "conservative", "perClass"};
         if (!forms.found(form))
         {
@@ -206,7 +206,7 @@ Foam::voidFractionModels::diffusion::diffusion
     voidFractionModel(mesh),
     halo_(mesh),
     model_(makeDiffusion(couplingDict.subDict("diffusionProps"), mesh, halo_.patches())),
-    smoothExchange_(couplingDict.subDict("diffusionProps").getOrDefault<bool>("smoothExchange", false))
+    smoothExchange_(couplingDict.subDict("diffusionProps").getOrDefault<bool>("smoothExchange", true))
 {}
 
 

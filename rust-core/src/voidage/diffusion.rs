@@ -69,7 +69,7 @@ struct SizeClass {
 /// | `bandwidth` | kernel bandwidth b / d, b = sqrt(4 tau) | scalar > 0 | no (C++ default) | - |
 /// | `sizeRatioThreshold` | d / h_c from which a particle is coarse | scalar in (0, 10] | no | 0.2 |
 /// | `diffusionSteps` | minimum number of explicit sub-steps | integer in [1, 10000] | no | 1 |
-/// | `form` | `paper`, `conservative` or `perClass` ([`DiffusionForm`]) | word | no | `paper` |
+/// | `form` | `paper`, `conservative` or `perClass` ([`DiffusionForm`]) | word | no | `conservative` (C++ default) |
 ///
 /// The struct owns its scratch memory (sized on first use, reused afterwards).
 #[derive(Debug, Clone)]
