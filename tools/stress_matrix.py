@@ -166,6 +166,12 @@ def write_coupling(cfd, model, interval, blend=0.0, rate="solidFlux", interpolat
 def set_time_control(case, kind, end, write, dt):
     cfd = case / "CFD"
     ctrl = cfd / "system" / "controlDict"
+    if kind == "binary":
+        # deltaT stays the tutorial's (runControl, = couplingInterval x the DEM step).
+        set_foam_entry(cfd / "system" / "runControl", "endTime", fmt(end))
+        set_foam_entry(cfd / "system" / "runControl", "writeInterval", fmt(write))
+        set_foam_entry(ctrl, "writePrecision", "17")
+        return
     if kind == "bed":
         set_foam_entry(cfd / "system" / "runControl", "endTime", fmt(end))
         set_foam_entry(cfd / "system" / "runControl", "writeInterval", fmt(write))
@@ -247,6 +253,19 @@ class Bases:
                 set_lmp_var(path / "DEM" / "parameters.lmp", "friction", fmt(friction))
                 dem_init(path)
         return self._make(key, build)
+
+
+def binary_case(u0):
+    """The CI-sized binary pipe of tutorials/binarySegregation (1.5 m, 4050 particles of 5 and
+    10 mm, d_c/dx 1.02, its own couplingProperties with diagnostics and virtual mass) at inlet
+    velocity u0 (m/s); particles leave through the outlet and LIGGGHTS deletes them."""
+    def prepare(case, bases):
+        must(["bash", TUTORIALS / "binarySegregation" / "Allrun", "--run-dir", case, "--ci",
+              "--u0", fmt(u0), "--prepare-only"], ROOT, timeout=1200, log=Path(str(case) + ".prepare.log"))
+        # The tutorial writes binary fields; the NaN and volume checks read ASCII.
+        set_foam_entry(case / "CFD" / "system" / "controlDict", "writeFormat", "ascii")
+        return {"u_inlet": u0, "v_bound": 10 * max(u0, 0.25)}
+    return prepare
 
 
 def dem_init(case):
@@ -469,7 +488,7 @@ def crash_excerpt(out, lines=14):
 class Case:
     """One row of the matrix.
 
-    kind     'sphere' or 'bed' (which tutorial the case starts from)
+    kind     'sphere', 'bed' or 'binary' (which tutorial the case starts from)
     prepare  function(case_dir, bases) that copies/edits the scratch case; returns a dict of
              facts used by the notes (optional)
     expect   function(result) -> "" or a failure reason (the case's own expectation)
@@ -733,6 +752,10 @@ def build_matrix():
     cases.append(Case("inlet-5ms-open-dt1e-5", "inflow / outflow", "bed", "centre",
                       bed_case(2, inlet=5.0, open_top=True), end=0.03, dt=1e-5, interval=1, write=0.015, ci=True,
                       note="inlet 5 m/s, open top, CFD dt 1e-5 s"))
+    cases.append(Case("binary-pipe-5ms", "inflow / outflow", "binary", "diffusion",
+                      binary_case(5.0), end=0.4, write=0.1,
+                      note="the CI binary pipe (1.5 m; diffusion, sizeWeighted, virtual mass) at u0 = 5 m/s: "
+                           "both groups lifted through the pipe, particles leave at the outlet"))
     cases.append(Case("inlet-10umf-open-np2", "inflow / outflow", "bed", "divided",
                       bed_case(2, u_factor=10.0, open_top=True), end=0.05, np_ranks=2,
                       note="inlet 10 u_mf, open top, 2 ranks"))
@@ -779,7 +802,8 @@ def run_case(c, work, bases, timeout):
     try:
         facts = c.prepare(case, bases) or {}
         cfd = case / "CFD"
-        write_coupling(cfd, c.model, c.interval, c.blend, c.rate, c.interpolation)
+        if c.kind != "binary":  # the binary pipe keeps its tutorial's couplingProperties
+            write_coupling(cfd, c.model, c.interval, c.blend, c.rate, c.interpolation)
         set_time_control(case, c.kind, c.end, c.write, c.dt)
         append(case / "DEM" / "in.liggghts_run", probe_script(c.interval))
         if not (cfd / "0" / "V").is_file():
@@ -874,9 +898,11 @@ def run_case(c, work, bases, timeout):
     if c.kind == "sphere" and "d/dx" not in facts and "dt/tau" in facts:
         r["v_terminal"] = analytic.terminal_velocity(TAU_D)
     if fields:
-        r_p = float(re.search(r"^variable\s+r\s+equal\s+(\S+)", (case / "DEM" / "parameters.lmp").read_text(),
-                              re.M).group(1))
-        vp = 4.0 / 3.0 * math.pi * r_p ** 3
+        # One particle size (sphere, beds): the exact volume is located count x V_p; the binary
+        # pipe's two sizes are checked against the log's solid volume (12 digits).
+        params = (case / "DEM" / "parameters.lmp").read_text()
+        m_r = re.search(r"^variable\s+r\s+equal\s+(\S+)", params, re.M)
+        vp = 4.0 / 3.0 * math.pi * float(m_r.group(1)) ** 3 if m_r else None
         errs, tols = [], []
         near = [f[6] / f[5] for f in fields if f[5] > 0]
         if near:
@@ -886,7 +912,7 @@ def run_case(c, work, bases, timeout):
             if row is None or abs(row["time"] - t) > 0.5 * c.dt:
                 continue
             # the exact particle volume (the log prints 12 digits): located count x V_p
-            sv = (row["nParticles"] - row["nLost"]) * vp
+            sv = (row["nParticles"] - row["nLost"]) * vp if vp else row["solidVolume"]
             if sv > 0:
                 errs.append(abs(fsv + row["clippedVolume"] - sv) / sv)
                 tols.append(volume_tol_fields(occ, sv) + (row["clippedVolume"] / sv) * 1e-11)

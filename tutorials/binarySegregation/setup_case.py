@@ -363,8 +363,10 @@ def main():
     ap.add_argument("--relative-lcase", action="store_true",
                     help="write lcase relative to DEM/ (only to regenerate the committed files)")
     a = ap.parse_args()
-    if not (0.1 <= a.u0 <= 4.0):
-        sys.exit("setup_case.py: --u0 %g m/s is outside 0.1..4" % a.u0)
+    # Above 8 m/s the Courant number of the 5e-4 s step in the 10 mm cells passes 0.4 (0.6 in
+    # a bed at alpha_f 0.7).
+    if not (0.1 <= a.u0 <= 8.0):
+        sys.exit("setup_case.py: --u0 %g m/s is outside 0.1..8" % a.u0)
     if not (1.0 <= a.fine_diameter <= 9.0):
         sys.exit("setup_case.py: --fine-diameter %g mm is outside 1..9 (d_c = 10 mm)" % a.fine_diameter)
     if a.np < 1:
