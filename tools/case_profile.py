@@ -25,6 +25,26 @@ def rows(cfd):
     return out
 
 
+KEYS = ["wallDEM", "wallLocate", "wallVoidage", "wallForces", "wallFluid"]
+PARTS = ["wallInterpolate", "wallExchange", "wallDiagnostics"]
+
+
+def stage_means(data):
+    """Mean wall time per step (ms) of each stage of `data` (coupling-log rows), with "total" and
+    "layer" (locate + voidage + forces); for logs with the finer columns also their parts and
+    "models" (forces less interpolation, exchange and diagnostics), else None for those."""
+    mean = {k: 1e3 * sum(r[k] for r in data) / len(data) for k in KEYS}
+    mean["total"] = sum(mean[k] for k in KEYS)
+    mean["layer"] = mean["wallLocate"] + mean["wallVoidage"] + mean["wallForces"]
+    if all(k in data[0] for k in PARTS):
+        for k in PARTS:
+            mean[k] = 1e3 * sum(r[k] for r in data) / len(data)
+        mean["models"] = mean["wallForces"] - sum(mean[k] for k in PARTS)
+    else:
+        mean.update({k: None for k in PARTS + ["models"]})
+    return mean
+
+
 def main(argv):
     args = [a for a in argv if not a.startswith("--")]
     skip = int(argv[argv.index("--skip") + 1]) if "--skip" in argv else 10
@@ -35,29 +55,19 @@ def main(argv):
     data = rows(cfd)[skip:]
     if not data:
         sys.exit(f"case_profile.py: no coupling log rows in {cfd}")
-    keys = ["wallDEM", "wallLocate", "wallVoidage", "wallForces", "wallFluid"]
-    mean = {k: 1e3 * sum(r[k] for r in data) / len(data) for k in keys}
-    total = sum(mean.values())
-    layer = mean["wallLocate"] + mean["wallVoidage"] + mean["wallForces"]
+    mean = stage_means(data)
     particles = int(data[-1]["nParticles"])
     header = ("| case | particles | steps | DEM ms | locate ms | voidage ms | forces ms | fluid ms "
               "| total ms | coupling layer |")
-    cells = [f"{mean[k]:.3f}" for k in keys]
-    parts = ["wallInterpolate", "wallExchange", "wallDiagnostics"]
-    if all(k in data[0] for k in parts):
+    row = (f"| {label} | {particles} | {len(data)} | " + " | ".join(f"{mean[k]:.3f}" for k in KEYS)
+           + f" | {mean['total']:.3f} | {100 * mean['layer'] / mean['total']:.1f} % |")
+    if mean["models"] is not None:
         # Logs since the finer split: forces = interpolation + force models + exchange + rest.
-        part = {k: 1e3 * sum(r[k] for r in data) / len(data) for k in parts}
-        models = mean["wallForces"] - sum(part.values())
         header += " interp. ms | force models ms | exchange ms | diagnostics + push ms |"
-        tail = [f"{part['wallInterpolate']:.3f}", f"{models:.3f}", f"{part['wallExchange']:.3f}",
-                f"{part['wallDiagnostics']:.3f}"]
-    else:
-        tail = None
+        row += " " + " | ".join(f"{mean[k]:.3f}" for k in
+                                ("wallInterpolate", "models", "wallExchange", "wallDiagnostics")) + " |"
     print(header)
     print("|" + "---|" * (header.count("|") - 1))
-    row = f"| {label} | {particles} | {len(data)} | " + " | ".join(cells) + f" | {total:.3f} | {100 * layer / total:.1f} % |"
-    if tail:
-        row += " " + " | ".join(tail) + " |"
     print(row)
 
 if __name__ == "__main__":

@@ -75,18 +75,14 @@ def run(case, model, np, folder, binary_end):
 
 def profile_row(cfd, label):
     data = case_profile.rows(cfd)[10:]
-    keys = ["wallDEM", "wallLocate", "wallVoidage", "wallForces", "wallFluid"]
-    mean = {k: 1e3 * sum(r[k] for r in data) / len(data) for k in keys}
-    parts = {k: 1e3 * sum(r.get(k, 0.0) for r in data) / len(data)
-             for k in ("wallInterpolate", "wallExchange", "wallDiagnostics")}
-    models = mean["wallForces"] - sum(parts.values())
-    total = sum(mean.values())
-    layer = mean["wallLocate"] + mean["wallVoidage"] + mean["wallForces"]
-    cells = [mean["wallDEM"], mean["wallLocate"], mean["wallVoidage"], parts["wallInterpolate"],
-             models, parts["wallExchange"], parts["wallDiagnostics"], mean["wallFluid"], total]
+    mean = case_profile.stage_means(data)
+    if mean["models"] is None:
+        sys.exit(f"profile_cases.py: {cfd}: the coupling log has no wallInterpolate/wallExchange/"
+                 "wallDiagnostics columns (a solver build older than the profile split)")
+    cells = [mean[k] for k in ("wallDEM", "wallLocate", "wallVoidage", "wallInterpolate", "models",
+                               "wallExchange", "wallDiagnostics", "wallFluid", "total")]
     return (f"| {label} | {int(data[-1]['nParticles'])} | {len(data)} | "
-            + " | ".join(f"{c:.3f}" for c in cells) + f" | {100 * layer / total:.1f} % |")
-
+            + " | ".join(f"{c:.3f}" for c in cells) + f" | {100 * mean['layer'] / mean['total']:.1f} % |")
 
 HEADER = ("| case | particles | steps | DEM | locate | voidage | interpolation | force models | "
           "exchange | diagnostics + push | fluid | total | coupling layer |\n"

@@ -153,7 +153,8 @@ void Foam::checkCase
             WarningInFunction
                 << "CFD deltaT " << dtCfd << " s exceeds " << limit << " s, the stability limit "
                 << "of particleDrag "
-                << coupling.dict().getOrDefault<word>("particleDrag", "implicitMixture")
+                << (coupling.particleDrag() == cfdDemCoupling::particleDragForm::explicitForce
+                    ? "explicit" : "implicit")
                 << " for d = " << d << " m particles in a bed packed to alphaMin " << alphaMin
                 << " (response time " << tauBed << " s): dense regions may blow up. Use "
                 << "particleDrag implicitMixture or a shorter deltaT." << endl;

@@ -59,6 +59,12 @@ namespace
         return index == 0 ? form::explicitForce : index == 1 ? form::implicitParticle : form::implicitMixture;
     }
 
+    // A run that starts after t = 0 continues an earlier one from the DEM restart of its start time.
+    bool continuesFromRestart(const Foam::Time& runTime)
+    {
+        return runTime.value() > 0;
+    }
+
     Foam::fileName restartName(const Foam::Time& runTime)
     {
         return "../DEM/restart/liggghts.restart." + runTime.timeName();
@@ -82,7 +88,7 @@ namespace
                 implicitDrag ? "couple/cfd/force/implicit CrankNicolson 1.0" : "couple/cfd/force"
             )
         );
-        if (runTime.value() > 0)
+        if (continuesFromRestart(runTime))
         {
             const fileName restart(restartName(runTime));
             if (!isFile(restart))
@@ -404,7 +410,7 @@ void Foam::cfdDemCoupling::evolve
     // A continued run's start state keeps the arrays the DEM restart brought back (dragforce,
     // Ksl, uf: what the uninterrupted run pushed at this time, computed with the fluid of the
     // step before); pushing the ones just recomputed from the written fluid would differ.
-    if (advanceDem || mesh_.time().value() <= 0)
+    if (advanceDem || !continuesFromRestart(mesh_.time()))
     {
         dem_.push();
     }

@@ -234,6 +234,11 @@ mod tests {
         }
     }
 
+    /// sum_c (1 - alpha_c) V_c, m^3.
+    fn solid_volume(alpha: &[f64], volumes: &[f64]) -> f64 {
+        alpha.iter().zip(volumes).map(|(a, v)| (1.0 - a) * v).sum()
+    }
+
     /// Satellite cells of every particle of `view` (particle-major, -1 outside the box).
     fn locate_satellites(
         model: &DividedVoidage,
@@ -289,11 +294,7 @@ mod tests {
         let rep = model
             .compute(&view, &m.volumes, &sat, &[], &mut alpha, &mut pa)
             .unwrap();
-        let solid: f64 = alpha
-            .iter()
-            .zip(&m.volumes)
-            .map(|(a, v)| (1.0 - a) * v)
-            .sum();
+        let solid = solid_volume(&alpha, &m.volumes);
         let vp: f64 = (0..2).map(|i| view.volume(i)).sum();
         assert!(((solid + rep.clipped_volume) - vp).abs() < 1e-12 * vp);
         // The first particle is spread over the 8 cells around the vertex, equally.
@@ -351,11 +352,7 @@ mod tests {
             let rep = model
                 .compute(&view, &m.volumes, &sat, &found, &mut alpha, &mut pa)
                 .unwrap();
-            let solid: f64 = alpha
-                .iter()
-                .zip(&m.volumes)
-                .map(|(a, v)| (1.0 - a) * v)
-                .sum();
+            let solid = solid_volume(&alpha, &m.volumes);
             assert_eq!(rep.located, 1);
             assert!((rep.particle_volume - view.volume(1)).abs() <= 1e-15 * view.volume(1));
             assert!((solid + rep.clipped_volume - view.volume(1)).abs() < 1e-12 * view.volume(1));
