@@ -7,11 +7,13 @@
 //! into a C++ exception (and an OpenFOAM `FatalError`) instead of aborting across the boundary.
 
 mod diagnostics_bridge;
+mod fields;
 mod force_set;
 mod guard;
 mod interpolation;
 mod voidage;
 
+pub use fields::{new_convective_acceleration, ConvectiveAcceleration};
 pub use force_set::{new_force_set, ForceSet};
 pub use interpolation::{
     new_size_weighted, size_weighted_partial_width, SizeWeightedInterpolation,
@@ -24,6 +26,8 @@ pub use voidage::{
 use coupling_core::error::CouplingError;
 
 #[cxx::bridge(namespace = "coupling")]
+// The face-field calls take one slice per array (no struct of slices across the bridge).
+#[allow(clippy::too_many_arguments)]
 pub mod ffi {
     /// Totals of one voidage evaluation on this MPI rank (SI units).
     #[derive(Debug, Clone, Copy, Default)]
@@ -232,6 +236,36 @@ pub mod ffi {
             fluid_velocity: &[f64],
             explicit_source: &[f64],
         ) -> Result<[f64; 3]>;
+
+        /// Du/Dt of the fluid on the cells for the virtual-mass force; set up once per static
+        /// mesh from the face addressing: internal faces (owner, neighbour, owner weight) and
+        /// boundary faces (cell, owner weight: 0 on a plain patch, the patch weight on a
+        /// coupled one).
+        type ConvectiveAcceleration;
+        fn new_convective_acceleration(
+            owner: &[i32],
+            neighbour: &[i32],
+            weights: &[f64],
+            boundary_cells: &[i32],
+            boundary_weights: &[f64],
+            cell_volumes: &[f64],
+        ) -> Result<Box<ConvectiveAcceleration>>;
+        /// Du/Dt = du/dt + (u . grad) u into `acceleration` (m/s^2, 3 per cell): phi the
+        /// superficial face flux (m^3/s), alpha the fluid fraction, u the interstitial velocity,
+        /// each with its boundary (patch) values. du/dt is (u - old_u)/dt when `old_u` is
+        /// given (Euler), else `acceleration` holds it on entry (`old_u` empty).
+        fn compute(
+            self: &ConvectiveAcceleration,
+            phi: &[f64],
+            boundary_phi: &[f64],
+            alpha: &[f64],
+            boundary_alpha: &[f64],
+            u: &[f64],
+            boundary_u: &[f64],
+            old_u: &[f64],
+            inverse_time_step: f64,
+            acceleration: &mut [f64],
+        ) -> Result<()>;
 
         /// Host-cell value of a cell vector field at each particle (zero off this rank).
         fn interpolate_cell_value_vector(

@@ -164,6 +164,10 @@ Foam::cfdDemCoupling::cfdDemCoupling
             << "Set couplingInterval to " << cfdStep/demStep
             << " or change one of the two time steps." << exit(FatalIOError);
     }
+    if (needs_.fluid_acceleration)
+    {
+        DUDt_.reset(new fluidAcceleration(mesh));
+    }
     if (dict_.found("diagnostics"))
     {
         diagnostics_.reset(new couplingDiagnostics(mesh, dict_.subDict("diagnostics"), rho.value()));
@@ -264,7 +268,7 @@ void Foam::cfdDemCoupling::evolve
 (
     volScalarField& voidfraction,
     const volVectorField& U,
-    const volScalarField& p,
+    const volVectorField& gradp,
     const surfaceScalarField& phi,
     volVectorField& Us,
     volScalarField& Ksl,
@@ -302,14 +306,14 @@ void Foam::cfdDemCoupling::evolve
     interpolation_->interpolate(U, slots, fluidVelocity);
     if (needs_.pressure_gradient)
     {
-        interpolation_->interpolate(fvc::grad(p)(), slots, flatMutable(pressureGradient_));
+        interpolation_->interpolate(gradp, slots, flatMutable(pressureGradient_));
     }
     if (needs_.fluid_acceleration)
     {
-        // Du/Dt = dU/dt + (u . grad) U, with u = phi/alpha_f on the faces (one interpolation).
-        const surfaceScalarField phiU(phi/fvc::interpolate(voidfraction));
-        const volVectorField DUDt(fvc::ddt(U) + fvc::div(phiU, U) - fvc::div(phiU)*U);
-        interpolation_->interpolate(DUDt, slots, flatMutable(fluidAcceleration_));
+        interpolation_->interpolate
+        (
+            DUDt_->compute(U, phi, voidfraction), slots, flatMutable(fluidAcceleration_)
+        );
     }
     times_.interpolate = seconds(clock) - times_.dem - times_.locate - times_.voidage;
     rust::Slice<double> force(dem_.force(), size_t(3*nSlots));

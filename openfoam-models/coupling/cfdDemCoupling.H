@@ -58,6 +58,7 @@ SourceFiles
 #include "forceModel.H"
 #include "couplingDiagnostics.H"
 #include "particleOutput.H"
+#include "fluidAcceleration.H"
 
 namespace Foam
 {
@@ -107,6 +108,9 @@ private:
     vectorField pressureGradient_, fluidAcceleration_;
     vectorField explicitSourceField_;
 
+    //- Du/Dt on the cells, when a force model reads it (virtualMass)
+    autoPtr<fluidAcceleration> DUDt_;
+
     // Last step's totals
     label nParticles_ = 0;
     label nLost_ = 0;
@@ -150,12 +154,14 @@ public:
 
     //- Advance the DEM one CFD step (unless advanceDem is false: the
     //  first call, before the time loop, only computes the forces of the
-    //  start state) and update the coupling fields
+    //  start state) and update the coupling fields. gradp is grad p of the
+    //  step's start, which the solver's momentum predictor reads as well
+    //  (computed once per step; read only by the pressureGradient force).
     void evolve
     (
         volScalarField& voidfraction,
         const volVectorField& U,
-        const volScalarField& p,
+        const volVectorField& gradp,
         const surfaceScalarField& phi,
         volVectorField& Us,
         volScalarField& Ksl,

@@ -17,6 +17,7 @@ pub mod diagnostics;
 pub mod drag;
 pub mod error;
 pub mod exchange;
+pub mod fields;
 pub mod forces;
 pub mod interpolation;
 pub mod mesh;

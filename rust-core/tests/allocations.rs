@@ -13,6 +13,9 @@ use std::cell::Cell;
 
 use common::{random_cloud, satellite_cells, BoxMesh, SplitMix64};
 use coupling_core::diagnostics;
+use coupling_core::fields::{
+    CellAndBoundary, ConvectiveAcceleration, FaceInterpolation, TimeDerivative,
+};
 use coupling_core::forces::VirtualMass;
 use coupling_core::interpolation::{SizeWeightedStencil, PARTIAL_WIDTH};
 use coupling_core::particles::sphere_volume;
@@ -168,6 +171,45 @@ fn interpolation_forces_exchange_and_diagnostics_allocate_nothing_per_step() {
     let grad_p_cell: Vec<[f64; 3]> = (0..nc).map(|_| rng.vec3(-100.0, 100.0)).collect();
     let dudt_cell: Vec<[f64; 3]> = (0..nc).map(|_| rng.vec3(-1.0, 1.0)).collect();
     let index = CellCentreIndex::new(&s.mesh.centres).unwrap();
+
+    // Du/Dt on the cells (virtual mass): the operator is built once per mesh.
+    let weights = vec![0.5; s.mesh.n_faces()];
+    let phi: Vec<f64> = (0..s.mesh.n_faces())
+        .map(|_| rng.range(-1e-4, 1e-4))
+        .collect();
+    let convective = ConvectiveAcceleration::new(&FaceInterpolation {
+        owner: &s.mesh.owner,
+        neighbour: &s.mesh.neighbour,
+        weights: &weights,
+        boundary_cells: &[],
+        boundary_weights: &[],
+        cell_volumes: &s.mesh.volumes,
+    })
+    .unwrap();
+    let mut dudt_field = vec![[0.0; 3]; nc];
+    assert_steady_state_allocation_free("ConvectiveAcceleration::compute", |call| {
+        convective
+            .compute(
+                CellAndBoundary {
+                    cells: &phi,
+                    boundary: &[],
+                },
+                CellAndBoundary {
+                    cells: &alpha_cell,
+                    boundary: &[],
+                },
+                CellAndBoundary {
+                    cells: &u_cell,
+                    boundary: &[],
+                },
+                TimeDerivative::Euler {
+                    old_velocity: &dudt_cell,
+                    inverse_time_step: 1e3 * call as f64,
+                },
+                &mut dudt_field,
+            )
+            .unwrap()
+    });
 
     let mut u = vec![[0.0; 3]; n];
     let mut alpha = vec![0.0; n];

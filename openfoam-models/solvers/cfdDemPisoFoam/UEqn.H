@@ -16,5 +16,5 @@ UEqn.relax();
 
 if (piso.momentumPredictor())
 {
-    solve(UEqn == -voidfraction*fvc::grad(p));
+    solve(UEqn == -voidfraction*gradp);
 }

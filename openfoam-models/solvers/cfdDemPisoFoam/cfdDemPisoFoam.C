@@ -49,7 +49,7 @@ int main(int argc, char *argv[])
     cfdDemCoupling coupling(mesh, rho, nu);
     // Forces of the start state, so that the first DEM steps feel the fluid (and a continued run
     // starts from the same forces as the uninterrupted one).
-    coupling.evolve(voidfraction, U, p, phi, Us, Ksl, explicitSource, false);
+    coupling.evolve(voidfraction, U, fvc::grad(p), phi, Us, Ksl, explicitSource, false);
     checkCase(mesh, coupling, voidfraction, U, rho, nu);
     if (args.found("checkCase"))
     {
@@ -66,7 +66,9 @@ int main(int argc, char *argv[])
 
     while (runTime.loop())
     {
-        coupling.evolve(voidfraction, U, p, phi, Us, Ksl, explicitSource);
+        // grad p of the step's start, for the particles and the momentum predictor alike.
+        const volVectorField gradp(fvc::grad(p));
+        coupling.evolve(voidfraction, U, gradp, phi, Us, Ksl, explicitSource);
 
         clockTime fluidClock;
         #include "UEqn.H"
