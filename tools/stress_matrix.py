@@ -578,12 +578,17 @@ def u_mf(d, eps=0.45, mu=1e-3):
 
 
 def bed_case(d_mm, mesh_counts=None, height=None, u_factor=0.5, friction=None, nu=None, inlet=None,
-             dem_extra=None, open_top=False, outlet_u="zeroGradient"):
+             dem_extra=None, open_top=False, outlet_u="zeroGradient", dem_parameters=None):
     """Fluidised-bed scratch case: prepared bed of d_mm, optionally re-meshed, inlet velocity
-    u_factor x u_mf (Ergun at the bed's voidage) or an explicit inlet (value or table)."""
+    u_factor x u_mf (Ergun at the bed's voidage) or an explicit inlet (value or table);
+    dem_parameters overrides equal-style variables of DEM/parameters.lmp (e.g. youngs, dt)."""
     def prepare(case, bases):
         copy_base(bases.bed(d_mm, friction), case)
         facts = {}
+        for name, value in (dem_parameters or {}).items():
+            sub(case / "DEM" / "parameters.lmp", rf"^variable {name}\s+equal\s+\S+",
+                f"variable {name} equal {fmt(value)}")
+            facts[f"dem_{name}"] = value
         if mesh_counts:
             remesh_bed(case, *mesh_counts, height=height)
         info = bed_info(case)
@@ -744,8 +749,13 @@ def build_matrix():
                       bed_case(2, u_factor=5.0), end=0.1, note="inlet 5 u_mf, closed lid"))
     cases.append(Case("inlet-10umf-lid", "inflow / outflow", "bed", "centre",
                       bed_case(2, u_factor=10.0), end=0.1, ci=True, note="inlet 10 u_mf, closed lid"))
+    # The tutorial's soft material (E 5e6 Pa, for DEM dt 1e-5 s) lets the bed that the 5 m/s
+    # inlet presses into the lid pass through it (Hertz overlap ~0.8 R at 13.7 m/s: a DEM contact
+    # limit, robustness.md finding 6); 100x stiffer with a DEM step to match (Hertz time ~30 us).
     cases.append(Case("inlet-5ms-lid", "inflow / outflow", "bed", "diffusion",
-                      bed_case(2, inlet=5.0), end=0.05, note="inlet 5 m/s, closed lid"))
+                      bed_case(2, inlet=5.0, dem_parameters={"youngs": 5e8, "dt": 1e-6}),
+                      end=0.05, interval=100,
+                      note="inlet 5 m/s, closed lid; E 5e8 Pa, DEM dt 1e-6 s"))
     cases.append(Case("inlet-5ms-open", "inflow / outflow", "bed", "centre",
                       bed_case(2, inlet=5.0, open_top=True), end=0.05, ci=True,
                       note="inlet 5 m/s, open top: particles leave and are deleted"))

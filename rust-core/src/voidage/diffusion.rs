@@ -5,7 +5,7 @@ use super::bounding::{
     bound_in_place, particle_fluid_fractions, pcm_solid_fraction, SOLID_FRACTION,
 };
 use super::halo::{CellFaces, DiffusionMesh, Halo, ProcessorFaces, SerialHalo};
-use super::smoothing::diffuse;
+use super::smoothing::{diffuse, plan_diffusion, run_diffusion};
 pub use super::smoothing::{
     smooth_field, DiffusionForm, DiffusionScratch, MeshTopology, MAX_SUBSTEPS, STABILITY_SAFETY,
 };
@@ -528,7 +528,9 @@ impl DiffusionVoidage {
         }
         let op = self.operator();
         let (tau, steps) = (self.last_tau, self.steps);
-        let substeps = diffuse(
+        // One plan for the four fields: Ksl (>= 0) is non-zero wherever a momentum component
+        // is, so its reach covers theirs.
+        let plan = plan_diffusion(
             topology,
             processor,
             adjacency,
@@ -540,22 +542,19 @@ impl DiffusionVoidage {
             ksl,
             &mut self.scratch,
         )?;
+        let substeps = run_diffusion(processor, halo, &self.gamma, plan, ksl, &mut self.scratch);
         for d in 0..3 {
             for (x, m) in self.class_field.iter_mut().zip(&self.momentum) {
                 *x = m[d];
             }
-            diffuse(
-                topology,
+            run_diffusion(
                 processor,
-                adjacency,
                 halo,
                 &self.gamma,
-                op,
-                tau,
-                steps,
+                plan,
                 &mut self.class_field,
                 &mut self.scratch,
-            )?;
+            );
             for (x, m) in self.class_field.iter().zip(self.momentum.iter_mut()) {
                 m[d] = *x;
             }

@@ -308,11 +308,48 @@ pub(crate) fn diffuse(
     field: &mut [f64],
     scratch: &mut DiffusionScratch,
 ) -> Result<usize> {
+    let plan = plan_diffusion(
+        topology, processor, adjacency, halo, gamma, form, tau, min_steps, field, scratch,
+    )?;
+    Ok(run_diffusion(processor, halo, gamma, plan, field, scratch))
+}
+
+/// Sub-step count and cell/face reach of one diffusion, set up in `scratch` by
+/// [`plan_diffusion`] and used by [`run_diffusion`]: fields with the same Gamma, tau and support
+/// (or a smaller one) share one plan, so the face conductances, the stability limit (a global
+/// reduction), the Gamma halo exchange and the reach search are done once for all of them.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub(crate) struct DiffusionPlan {
+    steps: usize,
+    local: bool,
+    paper: bool,
+}
+
+/// The set-up half of [`diffuse`]: face conductances, sub-steps and, with `adjacency`, the reach
+/// of the non-zero cells of `support`. Collective (one reduction, one halo exchange).
+#[allow(clippy::too_many_arguments)]
+pub(crate) fn plan_diffusion(
+    topology: &MeshTopology,
+    processor: &ProcessorFaces,
+    adjacency: Option<&CellFaces>,
+    halo: &mut dyn Halo,
+    gamma: &[f64],
+    form: DiffusionForm,
+    tau: f64,
+    min_steps: usize,
+    support: &[f64],
+    scratch: &mut DiffusionScratch,
+) -> Result<DiffusionPlan> {
     let n_cells = topology.n_cells();
     let n_faces = topology.n_faces();
     let n_processor = processor.len();
+    let idle = DiffusionPlan {
+        steps: 0,
+        local: false,
+        paper: false,
+    };
     if tau == 0.0 {
-        return Ok(0);
+        return Ok(idle);
     }
     scratch.size_for(n_cells, n_faces, n_processor);
     let paper = form == DiffusionForm::Paper;
@@ -361,7 +398,7 @@ pub(crate) fn diffuse(
     }
     let dtau_max = halo.reduce_min(dtau_max);
     if !dtau_max.is_finite() {
-        return Ok(0); // no face with a non-zero coefficient on any rank
+        return Ok(idle); // no face with a non-zero coefficient on any rank
     }
     let needed = (tau / dtau_max).ceil();
     if needed > MAX_SUBSTEPS as f64 {
@@ -387,8 +424,30 @@ pub(crate) fn diffuse(
     }
 
     let local = adjacency
-        .is_some_and(|adj| reach_of_support(adj, topology, processor, field, steps, scratch));
+        .is_some_and(|adj| reach_of_support(adj, topology, processor, support, steps, scratch));
+    Ok(DiffusionPlan {
+        steps,
+        local,
+        paper,
+    })
+}
 
+/// The sub-steps of a [`DiffusionPlan`] on `field`, whose non-zero cells must lie within the
+/// plan's support. Collective (one halo exchange per sub-step). Returns the sub-steps taken.
+pub(crate) fn run_diffusion(
+    processor: &ProcessorFaces,
+    halo: &mut dyn Halo,
+    gamma: &[f64],
+    plan: DiffusionPlan,
+    field: &mut [f64],
+    scratch: &mut DiffusionScratch,
+) -> usize {
+    let DiffusionPlan {
+        steps,
+        local,
+        paper,
+    } = plan;
+    let n_processor = processor.len();
     let DiffusionScratch {
         rate,
         faces,
@@ -468,7 +527,7 @@ pub(crate) fn diffuse(
             }
         }
     }
-    Ok(steps)
+    steps
 }
 
 /// Marks the cells within `steps` face layers of the non-zero cells and of the processor-face
