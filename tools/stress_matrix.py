@@ -54,6 +54,8 @@ ALPHA_MIN = 0.3
 # The coupling log prints 12 significant digits: each of the three volumes carries a relative
 # rounding error up to 5e-12, so |a + b - c| / c is resolved to about 1.5e-11.
 VOLUME_TOL_CSV = 2e-11
+# Relative rounding of one 12-significant-digit value of the coupling log.
+LOG_DIGITS_RELATIVE = 5e-12
 EPS = np.finfo(float).eps
 
 
@@ -925,7 +927,10 @@ def run_case(c, work, bases, timeout):
             sv = (row["nParticles"] - row["nLost"]) * vp if vp else row["solidVolume"]
             if sv > 0:
                 errs.append(abs(fsv + row["clippedVolume"] - sv) / sv)
-                tols.append(volume_tol_fields(occ, sv) + (row["clippedVolume"] / sv) * 1e-11)
+                # with the log's 12-digit solidVolume as the reference, its rounding counts too
+                log_rounding = 0.0 if vp else LOG_DIGITS_RELATIVE
+                tols.append(volume_tol_fields(occ, sv) + (row["clippedVolume"] / sv) * 1e-11
+                            + log_rounding)
             r["alpha_min_fields"] = min(r.get("alpha_min_fields", 1.0), amin)
             r["alpha_max_fields"] = max(r.get("alpha_max_fields", 0.0), amax)
         if errs:
