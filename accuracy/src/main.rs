@@ -2,6 +2,7 @@
 //!
 //! ```text
 //! cargo run --release -p accuracy -- [--quick] [--out DIR] [--seed N] [--no-plot]
+//!                                     [--write-packing DIR]
 //! ```
 //!
 //! For random non-overlapping packings of equal spheres (periodic cube, solid fraction 0.1, 0.3,
@@ -9,6 +10,9 @@
 //! `diffusion` (each form, several bandwidths and step counts) with the exact sphere-cell overlap
 //! (and with that overlap filtered by the model's own kernel) and times one call of each. Writes
 //! `DIR/voidage-accuracy.md`, `.csv` and, with /usr/bin/python3 + matplotlib, `.png`.
+//! `--write-packing DIR` also writes each packing (`DIR/packing-phi<phi>-ratio<d/h>.dat`, see
+//! [`write_packing`]) so that the OpenFOAM utility `voidageAccuracyFoam` can evaluate the same
+//! packings through the bridge (tools/voidage_accuracy_openfoam.py).
 #![forbid(unsafe_code)]
 
 mod mesh;
@@ -41,6 +45,7 @@ struct Settings {
     out: PathBuf,
     seed: u64,
     plot: bool,
+    packings: Option<PathBuf>,
 }
 
 impl Settings {
@@ -50,6 +55,7 @@ impl Settings {
             out: PathBuf::from("docs"),
             seed: 2023,
             plot: true,
+            packings: None,
         };
         let mut args = std::env::args().skip(1);
         while let Some(a) = args.next() {
@@ -57,6 +63,11 @@ impl Settings {
                 "--quick" => s.quick = true,
                 "--no-plot" => s.plot = false,
                 "--out" => s.out = PathBuf::from(args.next().ok_or("--out needs a folder")?),
+                "--write-packing" => {
+                    s.packings = Some(PathBuf::from(
+                        args.next().ok_or("--write-packing needs a folder")?,
+                    ));
+                }
                 "--seed" => {
                     s.seed = args
                         .next()
@@ -65,7 +76,8 @@ impl Settings {
                 }
                 "-h" | "--help" => {
                     return Err(
-                        "usage: accuracy [--quick] [--out DIR] [--seed N] [--no-plot]".into(),
+                        "usage: accuracy [--quick] [--out DIR] [--seed N] [--no-plot] [--write-packing DIR]"
+                            .into(),
                     )
                 }
                 other => return Err(format!("unknown argument '{other}' (try --help)")),
@@ -139,6 +151,7 @@ impl Model {
 /// One packing on one mesh.
 struct Case {
     phi_target: f64,
+    seed: u64,
     ratio: f64,
     mesh: BoxMesh,
     positions: Vec<[f64; 3]>,
@@ -201,6 +214,7 @@ fn build_case(s: &Settings, phi: f64, ratio: f64, seed: u64) -> Case {
         .collect();
     Case {
         phi_target: phi,
+        seed,
         ratio,
         phi: count as f64 * vp / (l * l * l),
         radii: vec![0.5 * d; count],
@@ -431,6 +445,7 @@ fn timing_case(ratio: f64, seed: u64) -> Case {
     let vp = std::f64::consts::PI / 6.0 * (2.0 * r).powi(3);
     Case {
         phi_target: 5000.0 * vp / l.powi(3),
+        seed,
         ratio,
         phi: 5000.0 * vp / l.powi(3),
         exact: vec![0.0; mesh.n_cells()],
@@ -440,6 +455,31 @@ fn timing_case(ratio: f64, seed: u64) -> Case {
         cells,
         mesh,
     }
+}
+
+/// Writes a packing as `DIR/packing-phi<phi>-ratio<d/h>.dat`: `#` header lines `# key value`
+/// (phi_target, ratio, phi, cells_per_side, cell_edge, seed: the box mesh is cells_per_side^3
+/// cubes of edge cell_edge from the origin), then one particle per line, `x y z radius` in m,
+/// in the shortest text that reads back to the same f64 (so both paths see identical input).
+fn write_packing(dir: &std::path::Path, case: &Case) -> std::io::Result<PathBuf> {
+    let path = dir.join(format!(
+        "packing-phi{}-ratio{}.dat",
+        case.phi_target, case.ratio
+    ));
+    let mut text = String::with_capacity(80 * case.positions.len() + 512);
+    let _ = writeln!(
+        text,
+        "# voidage accuracy packing (cargo run -p accuracy -- --write-packing): x y z radius (m), \
+         one particle per line\n# periodic packing of the cube [0, L]^3, L = cells_per_side x \
+         cell_edge\n# phi_target {}\n# ratio {}\n# phi {}\n# cells_per_side {}\n# cell_edge {}\n\
+         # seed {}",
+        case.phi_target, case.ratio, case.phi, case.mesh.n, case.mesh.h, case.seed
+    );
+    for (x, r) in case.positions.iter().zip(&case.radii) {
+        let _ = writeln!(text, "{} {} {} {}", x[0], x[1], x[2], r);
+    }
+    std::fs::write(&path, text)?;
+    Ok(path)
 }
 
 fn fmt_g(x: f64) -> String {
@@ -525,6 +565,10 @@ fn run(s: &Settings) -> std::result::Result<(), Box<dyn std::error::Error>> {
                 case.phi,
                 started.elapsed().as_secs_f64()
             );
+            if let Some(dir) = &s.packings {
+                std::fs::create_dir_all(dir)?;
+                eprintln!("  wrote {}", write_packing(dir, &case)?.display());
+            }
             for &m in &base {
                 rows.push(evaluate(&case, m, s.reps())?);
             }

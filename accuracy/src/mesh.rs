@@ -82,13 +82,17 @@ impl BoxMesh {
         }
     }
 
-    /// `true` if cell c is at least `margin` (m) from every wall.
+    /// `true` if cell c is at least `margin` (m) from every wall. A cell exactly `margin` away
+    /// counts on both sides: the allowance of 1e-9 h absorbs the round-off of the centre
+    /// arithmetic, which otherwise dropped such cells on the upper side only (voidageAccuracyFoam
+    /// uses the same allowance, so both paths average over the same cells).
     #[must_use]
     pub fn interior(&self, c: usize, margin: f64) -> bool {
         let l = self.n as f64 * self.h;
         let x = self.centres[c];
+        let m = margin - 1e-9 * self.h;
         x.iter()
-            .all(|&v| v - 0.5 * self.h >= margin && l - (v + 0.5 * self.h) >= margin)
+            .all(|&v| v - 0.5 * self.h >= m && l - (v + 0.5 * self.h) >= m)
     }
 
     /// Internal-face view.
@@ -128,5 +132,10 @@ mod tests {
         assert_eq!(m.cell_or_none([2.0, 0.1, 0.1]), -1);
         assert!(m.interior(m.cell_of([1.1, 1.1, 1.1]), 0.5));
         assert!(!m.interior(0, 0.1));
+        // Exactly one margin away from both walls: interior on both sides alike.
+        let b = BoxMesh::new(20, 1e-3);
+        let interior =
+            (0..20).filter(|&i| b.interior(b.cell_of([(i as f64 + 0.5) * 1e-3, 0.01, 0.01]), 2e-3));
+        assert_eq!(interior.collect::<Vec<_>>(), (2..18).collect::<Vec<_>>());
     }
 }
