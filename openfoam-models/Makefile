@@ -1,6 +1,7 @@
 # Builds the OpenFOAM side against Debian's OpenFOAM v1912 with the flags of Debian's own build
 # (label 32 bit, double precision), and links the Rust coupling library (cxx bridge) into it.
-#   make -C openfoam-models          -> build/lib/libcfdDemCouplingModels.so, build/bin/cfdDemPisoFoam
+#   make -C openfoam-models          -> build/lib/libcfdDemCouplingModels.so, build/bin/cfdDemPisoFoam,
+#                                       build/bin/voidageAccuracyFoam
 # FOAM_SRC: the OpenFOAM v1912 source tree with lnInclude folders (scripts/setup.sh makes it).
 
 ROOT      := $(abspath $(CURDIR)/..)
@@ -28,6 +29,7 @@ MODEL_DIRS := liggghts coupling \
 
 INCLUDES  := $(addprefix -I,$(MODEL_DIRS)) -I$(CXXBRIDGE) \
              -I$(FOAM_SRC)/finiteVolume/lnInclude -I$(FOAM_SRC)/meshTools/lnInclude \
+             -I$(FOAM_SRC)/surfMesh/lnInclude \
              -I$(FOAM_SRC)/OpenFOAM/lnInclude -I$(FOAM_SRC)/OSspecific/POSIX/lnInclude
 
 MODEL_SRCS := $(foreach d,$(MODEL_DIRS),$(wildcard $(d)/*.C))
@@ -38,9 +40,13 @@ SOLVER_OBJ := $(OBJ)/$(SOLVER_DIR)/cfdDemPisoFoam.o
 FOAM_LIBS := -lfiniteVolume -lmeshTools -lOpenFOAM -ldl -lm
 MODEL_LIB := $(BUILD)/lib/libcfdDemCouplingModels.so
 SOLVER    := $(BUILD)/bin/cfdDemPisoFoam
+# Utilities: one source file each, linked to the model library like the solver.
+UTILITY_NAMES := voidageAccuracyFoam
+UTILITIES := $(addprefix $(BUILD)/bin/,$(UTILITY_NAMES))
+UTILITY_OBJS := $(foreach u,$(UTILITY_NAMES),$(OBJ)/utilities/$(u)/$(u).o)
 
 .PHONY: all clean
-all: $(SOLVER)
+all: $(SOLVER) $(UTILITIES)
 
 # cxx writes the bridge header next to the static library; both come from one cargo build.
 $(CXXBRIDGE)/coupling-shim/src/lib.rs.h: $(RUST_LIB)
@@ -65,7 +71,15 @@ $(SOLVER): $(SOLVER_OBJ) $(MODEL_LIB)
 	$(CXX) -Xlinker --add-needed -Xlinker --no-as-needed $(SOLVER_OBJ) \
 	    -L$(BUILD)/lib -lcfdDemCouplingModels -Wl,-rpath,$(BUILD)/lib $(FOAM_LIBS) -o $@
 
+define utility_rule
+$(BUILD)/bin/$(1): $(OBJ)/utilities/$(1)/$(1).o $(MODEL_LIB)
+	@mkdir -p $$(dir $$@)
+	$(CXX) -Xlinker --add-needed -Xlinker --no-as-needed $$< \
+	    -L$(BUILD)/lib -lcfdDemCouplingModels -Wl,-rpath,$(BUILD)/lib -lsurfMesh $(FOAM_LIBS) -o $$@
+endef
+$(foreach u,$(UTILITY_NAMES),$(eval $(call utility_rule,$(u))))
+
 clean:
 	rm -rf $(OBJ) $(BUILD)/lib $(BUILD)/bin
 
--include $(MODEL_OBJS:.o=.d) $(SOLVER_OBJ:.o=.d)
+-include $(MODEL_OBJS:.o=.d) $(SOLVER_OBJ:.o=.d) $(UTILITY_OBJS:.o=.d)

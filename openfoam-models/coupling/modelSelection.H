@@ -1,8 +1,9 @@
 /*---------------------------------------------------------------------------*\
 Description
     Error reporting shared by the model families: an unknown model name
-    lists the valid names; an error raised by the Rust side while a model
-    is set up becomes a FatalIOError against the dictionary it came from.
+    lists the valid names, an unknown keyword the valid keywords; an error
+    raised by the Rust side while a model is set up becomes a FatalIOError
+    against the dictionary it came from.
 
 \*---------------------------------------------------------------------------*/
 
@@ -29,6 +30,20 @@ inline void unknownModel
         << "Unknown " << keyword << " '" << name << "' in " << dict.name() << nl
         << "Valid " << keyword << " types are: " << valid
         << exit(FatalIOError);
+}
+
+//- Refuse any keyword of dict that is not in valid, naming the dictionary
+inline void checkKeywords(const dictionary& dict, const wordList& valid)
+{
+    for (const word& key : dict.toc())
+    {
+        if (!valid.found(key))
+        {
+            FatalIOErrorInFunction(dict)
+                << "Unknown keyword '" << key << "' in " << dict.name() << nl
+                << "Valid keywords are: " << valid << exit(FatalIOError);
+        }
+    }
 }
 
 //- Run a Rust set-up call; its error message names the keyword and value

@@ -28,19 +28,6 @@ namespace
     //  at d/h = 2 by a factor of 20 or more.
     const scalar defaultBandwidth = 1.5;
 
-    void checkKeywords(const dictionary& props, const wordList& valid)
-    {
-        for (const word& key : props.toc())
-        {
-            if (!valid.found(key))
-            {
-                FatalIOErrorInFunction(props)
-                    << "Unknown keyword '" << key << "' in " << props.name() << nl
-                    << "Valid keywords are: " << valid << exit(FatalIOError);
-            }
-        }
-    }
-
     bool isDiffusionPatch(const fvPatch& p)
     {
         return isA<processorFvPatch>(p) && !isA<processorCyclicFvPatch>(p);
