@@ -2,7 +2,7 @@
 //!
 //! ```text
 //! cargo run --release -p accuracy -- [--quick] [--out DIR] [--seed N] [--no-plot]
-//!                                     [--write-packing DIR]
+//!                                     [--write-packing DIR] [--sweeps N]
 //! ```
 //!
 //! For random non-overlapping packings of equal spheres (periodic cube, solid fraction 0.1, 0.3,
@@ -46,6 +46,8 @@ struct Settings {
     seed: u64,
     plot: bool,
     packings: Option<PathBuf>,
+    /// Monte Carlo sweeps of the packings (None: 10 with --quick, 30 without).
+    sweeps: Option<usize>,
 }
 
 impl Settings {
@@ -56,6 +58,7 @@ impl Settings {
             seed: 2023,
             plot: true,
             packings: None,
+            sweeps: None,
         };
         let mut args = std::env::args().skip(1);
         while let Some(a) = args.next() {
@@ -68,6 +71,13 @@ impl Settings {
                         args.next().ok_or("--write-packing needs a folder")?,
                     ));
                 }
+                "--sweeps" => {
+                    s.sweeps = Some(
+                        args.next()
+                            .and_then(|v| v.parse().ok())
+                            .ok_or("--sweeps needs an integer")?,
+                    );
+                }
                 "--seed" => {
                     s.seed = args
                         .next()
@@ -76,7 +86,8 @@ impl Settings {
                 }
                 "-h" | "--help" => {
                     return Err(
-                        "usage: accuracy [--quick] [--out DIR] [--seed N] [--no-plot] [--write-packing DIR]"
+                        "usage: accuracy [--quick] [--out DIR] [--seed N] [--no-plot] [--write-packing DIR] \
+                         [--sweeps N]"
                             .into(),
                     )
                 }
@@ -100,7 +111,9 @@ impl Settings {
         }
     }
     fn sweeps(&self) -> usize {
-        if self.quick {
+        if let Some(n) = self.sweeps {
+            n
+        } else if self.quick {
             10
         } else {
             30
@@ -152,6 +165,8 @@ impl Model {
 struct Case {
     phi_target: f64,
     seed: u64,
+    /// Fraction of the packing's Monte Carlo moves accepted (1 for random positions).
+    acceptance: f64,
     ratio: f64,
     mesh: BoxMesh,
     positions: Vec<[f64; 3]>,
@@ -215,6 +230,7 @@ fn build_case(s: &Settings, phi: f64, ratio: f64, seed: u64) -> Case {
     Case {
         phi_target: phi,
         seed,
+        acceptance: packing.acceptance,
         ratio,
         phi: count as f64 * vp / (l * l * l),
         radii: vec![0.5 * d; count],
@@ -446,6 +462,7 @@ fn timing_case(ratio: f64, seed: u64) -> Case {
     Case {
         phi_target: 5000.0 * vp / l.powi(3),
         seed,
+        acceptance: 1.0,
         ratio,
         phi: 5000.0 * vp / l.powi(3),
         exact: vec![0.0; mesh.n_cells()],
@@ -458,7 +475,7 @@ fn timing_case(ratio: f64, seed: u64) -> Case {
 }
 
 /// Writes a packing as `DIR/packing-phi<phi>-ratio<d/h>.dat`: `#` header lines `# key value`
-/// (phi_target, ratio, phi, cells_per_side, cell_edge, seed: the box mesh is cells_per_side^3
+/// (phi_target, ratio, phi, cells_per_side, cell_edge, seed, acceptance: the box mesh is cells_per_side^3
 /// cubes of edge cell_edge from the origin), then one particle per line, `x y z radius` in m,
 /// in the shortest text that reads back to the same f64 (so both paths see identical input).
 fn write_packing(dir: &std::path::Path, case: &Case) -> std::io::Result<PathBuf> {
@@ -472,8 +489,8 @@ fn write_packing(dir: &std::path::Path, case: &Case) -> std::io::Result<PathBuf>
         "# voidage accuracy packing (cargo run -p accuracy -- --write-packing): x y z radius (m), \
          one particle per line\n# periodic packing of the cube [0, L]^3, L = cells_per_side x \
          cell_edge\n# phi_target {}\n# ratio {}\n# phi {}\n# cells_per_side {}\n# cell_edge {}\n\
-         # seed {}",
-        case.phi_target, case.ratio, case.phi, case.mesh.n, case.mesh.h, case.seed
+         # seed {}\n# acceptance {}",
+        case.phi_target, case.ratio, case.phi, case.mesh.n, case.mesh.h, case.seed, case.acceptance
     );
     for (x, r) in case.positions.iter().zip(&case.radii) {
         let _ = writeln!(text, "{} {} {} {}", x[0], x[1], x[2], r);
@@ -720,11 +737,16 @@ fn find<'a>(rows: &'a [Row], phi: f64, ratio: f64, model: &str) -> Option<&'a Ro
 
 fn report(s: &Settings, rows: &[Row], variants: &[Row], timing: &[Row], seconds: f64) -> String {
     let mut out = String::new();
-    let command = if s.quick {
-        "cargo run --release -p accuracy -- --quick"
-    } else {
-        "cargo run --release -p accuracy"
-    };
+    let mut command = String::from("cargo run --release -p accuracy");
+    if s.quick || s.sweeps.is_some() {
+        command.push_str(" --");
+    }
+    if s.quick {
+        command.push_str(" --quick");
+    }
+    if let Some(n) = s.sweeps {
+        let _ = write!(command, " --sweeps {n}");
+    }
     let diff = Model::default_diffusion().name();
     let _ = writeln!(out, "# Voidage accuracy and cost, a priori\n");
     let _ = writeln!(
