@@ -124,7 +124,13 @@ packing readPacking(const fileName& path, const dictionary& dict)
         std::istringstream ls(line);
         double x, y, z, r;
         std::string rest;
-        if (!(ls >> x >> y >> z >> r) || (ls >> rest) || !std::isfinite(x + y + z + r) || r <= 0)
+        // Each value tested on its own: inf - inf would raise the floating-point trap.
+        if
+        (
+            !(ls >> x >> y >> z >> r) || (ls >> rest)
+         || !std::isfinite(x) || !std::isfinite(y) || !std::isfinite(z) || !std::isfinite(r)
+         || r <= 0
+        )
         {
             FatalIOErrorInFunction(dict)
                 << "Packing file " << path << " line " << lineNo << ": expected 'x y z radius' "
@@ -229,7 +235,7 @@ scalarField referenceSolidFraction
     const label pointsPerDiameter,
     const label pointsPerCell,
     const scalar h,
-    label& nPoints
+    scalar& nPoints  // a count, as a double: it may pass 2^31
 )
 {
     const indexedOctree<treeDataCell>& tree = mesh.cellTree();
@@ -315,7 +321,7 @@ scalarField referenceSolidFraction
     start[n] = hitCells.size();
     Pstream::listCombineGather(total, plusEqOp<label>());
     Pstream::listCombineScatter(total);
-    reduce(nPoints, sumOp<label>());
+    reduce(nPoints, sumOp<scalar>());
 
     scalarField solid(mesh.nCells(), Zero);
     for (label i = 0; i < n; ++i)
@@ -577,7 +583,7 @@ int main(int argc, char *argv[])
     (void)mesh.cellTree();
 
     const auto refStart = std::chrono::steady_clock::now();
-    label nPoints = 0;
+    scalar nPoints = 0;
     const scalarField exact(referenceSolidFraction(mesh, particles, hosted, perDiameter, perCell, h, nPoints));
     const scalar refSeconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - refStart).count();
     const labelList interior(interiorCells(mesh, dMax));
