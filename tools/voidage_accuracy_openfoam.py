@@ -33,6 +33,8 @@ import sys
 import time
 from pathlib import Path
 
+import numpy as np
+
 ROOT = Path(__file__).resolve().parents[1]
 # The stress matrix's run environment (build/bin on PATH, WM_PROJECT_DIR, MPI as root).
 _spec = importlib.util.spec_from_file_location("stress_matrix", ROOT / "tools" / "stress_matrix.py")
@@ -48,6 +50,9 @@ PARALLEL_CASE = ("pipe", 0.3, 2.0)
 # Reference precision: this case again with finer quadrature grids (points per diameter).
 CONVERGENCE_CASE = ("uniform", 0.3, 2.0)
 CONVERGENCE_POINTS = (16, 32, 64)
+# Bandwidth sensitivity (default diffusion otherwise) where the default peaks highest.
+BANDWIDTH_CASE = (0.5, 1.0)
+BANDWIDTHS = (1.5, 2.0, 2.5)
 MESHES = ("uniform", "graded", "pipe")
 
 # The utility's configurations: default settings (alphaMin 0.01 as in the Rust tool, so that
@@ -130,6 +135,16 @@ def centres_on_faces(path, h):
             xyz = [float(v) / h for v in line.split()[:3]]
             count += any(abs(v - round(v)) < 1e-9 for v in xyz)
     return count
+
+
+def lattice_order(path, length):
+    """Largest S(k)/N = |sum_j exp(i k x_j)|^2 / N^2 over the axis-aligned wave vectors
+    k = 2 pi m / L (m = 1 ... 60): 1 for a perfect set of lattice planes, about 1/N for a random
+    (liquid-like) packing. Tells whether a "random" packing is still its FCC start."""
+    x = np.loadtxt(path, comments="#", ndmin=2)[:, :3]
+    k = 2 * np.pi * np.arange(1, 61) / length
+    phase = np.exp(1j * x[:, :, None] * k[None, None, :])
+    return float(np.max(np.abs(phase.sum(axis=0)) ** 2) / len(x) ** 2)
 
 
 def substep_tie(ratio, bandwidth=1.5):
@@ -324,7 +339,8 @@ def main():
             packing = work / "packings" / f"packing-phi{phi}-ratio{ratio:g}.dat"
             head = packing_header(packing)
             n, h = int(head["cells_per_side"]), head["cell_edge"]
-            packings[(phi, ratio)] = {"faces": centres_on_faces(packing, h), **head}
+            packings[(phi, ratio)] = {"faces": centres_on_faces(packing, h),
+                                      "order": lattice_order(packing, n * h), **head}
             for mesh in MESHES:
                 case = work / "cases" / f"{mesh}-phi{phi}-ratio{ratio:g}"
                 # On the box the reference uses the Rust tool's h, so both sample the same points.
@@ -341,6 +357,7 @@ def main():
 
     cross = cross_check(rows, rust, packings)
     convergence = reference_convergence(work, packings, args.reuse)
+    bandwidths = bandwidth_sensitivity(work, packings, args.reuse)
     parallel = None if args.no_parallel else two_ranks(work, rows, args.reuse)
 
     out = Path(args.out)
@@ -351,10 +368,17 @@ def main():
         w.writeheader()
         w.writerows(rows)
     command = "tools/voidage_accuracy_openfoam.py" + (" --full" if args.full else "")
+    # The time of the runs themselves, kept for a report redone with --reuse.
+    seconds_file = work / "seconds"
+    if args.reuse and seconds_file.is_file():
+        seconds = float(seconds_file.read_text())
+    else:
+        seconds = time.time() - started
+        seconds_file.write_text(f"{seconds:.1f}\n")
     rust_command = "cargo run --release -p accuracy -- " + " ".join(
-        str(a) for a in rust_args if not str(a).startswith(str(work)))
+        "DIR" if str(a).startswith(str(work)) else str(a) for a in rust_args)
     write_report(out / "voidage-accuracy-openfoam.md", rows, packings, cross, convergence,
-                 parallel, command, rust_command, time.time() - started)
+                 bandwidths, parallel, command, rust_command, seconds)
     print(f"wrote {out / 'voidage-accuracy-openfoam.md'} and .csv ({time.time() - started:.0f} s)")
 
 
@@ -388,6 +412,25 @@ def reference_convergence(work, packings, reuse):
                        extra=f"referencePointsPerDiameter {points};\n")
         results[points] = run_utility(case, reuse=reuse)
         print(f"reference with {points} points per diameter: done", flush=True)
+    return results
+
+
+def bandwidth_sensitivity(work, packings, reuse):
+    """BANDWIDTH_CASE on every mesh with the default diffusion at BANDWIDTHS: {mesh: rows}."""
+    phi, ratio = BANDWIDTH_CASE
+    packing = work / "packings" / f"packing-phi{phi}-ratio{ratio:g}.dat"
+    n, h = int(packings[(phi, ratio)]["cells_per_side"]), packings[(phi, ratio)]["cell_edge"]
+    configurations = "".join(
+        f"    b{b:g} {{ voidFractionModel diffusion; diffusionProps {{ alphaMin 0.01; "
+        f"bandwidth {b}; }} }}\n" for b in BANDWIDTHS)
+    results = {}
+    for mesh in MESHES:
+        case = work / "cases" / f"{mesh}-phi{phi}-ratio{ratio:g}-bandwidth"
+        if not (reuse and case.is_dir()):
+            write_case(case, packing, n, h, mesh, configurations=configurations, repeats=3,
+                       reference_cell_size=h if mesh == "uniform" else None)
+        results[mesh] = run_utility(case, reuse=reuse)
+    print("bandwidths: done", flush=True)
     return results
 
 
@@ -440,8 +483,8 @@ MESH_TEXT = {
 }
 
 
-def write_report(path, rows, packings, cross, convergence, parallel, command, rust_command,
-                 seconds):
+def write_report(path, rows, packings, cross, convergence, bandwidths, parallel, command,
+                 rust_command, seconds):
     meshes_text = "; ".join(f"`{m}`, {MESH_TEXT[m].format(*GRADING)}" for m in MESHES)
     lines = [
         "# Voidage accuracy on OpenFOAM meshes, through the bridge",
@@ -479,10 +522,12 @@ def write_report(path, rows, packings, cross, convergence, parallel, command, ru
         "",
         f"Meshes: {meshes_text}.",
         "",
-        "Packings (the Rust tool's, `--write-packing`): solid fraction / d/h / Monte Carlo "
-        "acceptance / centres exactly on a face of the uniform mesh: "
-        + "; ".join(f"{phi} / {ratio:g} / {p.get('acceptance', float('nan')):.2f} / {p['faces']}"
-                    for (phi, ratio), p in packings.items()) + ".",
+        "Packings (the Rust tool's, `--write-packing`), as solid fraction / d/h: Monte Carlo "
+        "acceptance, centres exactly on a face of the uniform mesh, lattice order S (largest "
+        "|sum exp(i k x)|^2 / N^2 over axis-aligned k = 2 pi m / L: 1 for perfect lattice "
+        "planes, about 1/N for a liquid-like packing): "
+        + "; ".join(f"{phi} / {ratio:g}: {p.get('acceptance', float('nan')):.2f}, {p['faces']}, "
+                    f"S {p['order']:.2g}" for (phi, ratio), p in packings.items()) + ".",
         "",
         "## Cross-check: uniform box, OpenFOAM path against the Rust tool",
         "",
@@ -503,8 +548,8 @@ def write_report(path, rows, packings, cross, convergence, parallel, command, ru
         "tool wraps periodically, and those touch no interior cell). Two kinds of tie make the "
         "rest differ, both legitimate: (1) particle centres (or divided's satellite points) "
         "exactly on a cell face, which the Rust box formula puts in the upper cell and the "
-        "OpenFOAM search in either; some FCC start sites stay unmoved in the dense packings ("
-        + ("; ".join(tied) or "none here") + "). (2) At d/h = 2 the diffusion's explicit "
+        "OpenFOAM search in either (FCC start sites that the Monte Carlo never moved; in "
+        "these packings: " + ("; ".join(tied) or "none") + "). (2) At d/h = 2 the diffusion's explicit "
         "sub-step count tau/dt_stable = (1.5 d)^2/4 / (0.9 h^2/6) is exactly 15 on cubic "
         "cells; the OpenFOAM geometry (V, |S_f|, |d_PN| a few ulps off) makes it 16 "
         "(`diffusionSteps 15` and `16` give the same field there), and one sub-step more moves "
@@ -529,7 +574,19 @@ def write_report(path, rows, packings, cross, convergence, parallel, command, ru
                          f"| {'yes' if p['same_counts'] else 'NO'} | {p['time_us']:.0f} "
                          f"| {p['serial_us']:.0f} |")
         lines.append("")
-    lines += ["## Findings", "", *findings(rows), ""]
+    lines += ["## Findings", "", *findings(rows, packings, bandwidths), ""]
+    phi, ratio = BANDWIDTH_CASE
+    lines += [
+        f"## Bandwidth of the default diffusion (solid fraction {phi}, d/h {ratio:g})",
+        "",
+        "| mesh | bandwidth | max alpha_p | RMS vs filtered exact | RMS vs nominal | wall us/call |",
+        "|---|---|---|---|---|---|",
+    ]
+    for mesh, result in bandwidths.items():
+        for name, r in result.items():
+            lines.append(f"| {mesh} | {name[1:]} | {fmt(r['max_solid'])} | {fmt(r['rms_filtered'])} "
+                         f"| {fmt(r['rms_nominal'])} | {float(r['time_us']):.0f} |")
+    lines.append("")
     for mesh in MESHES:
         lines += [
             f"## {mesh.capitalize()} mesh: all packings",
@@ -581,8 +638,23 @@ def convergence_section(convergence):
     return lines
 
 
-def findings(rows):
+def findings(rows, packings, bandwidths):
     out = []
+    dense = [p["order"] for (phi, _), p in packings.items() if phi == 0.5]
+    loose = [p["order"] for (phi, _), p in packings.items() if phi < 0.5]
+    out.append(
+        f"- the solid fraction 0.5 packings are crystals (lattice order S {min(dense):.2f} to "
+        f"{max(dense):.2f}; at most {max(loose):.2f} below 0.5): hard spheres at 0.5 lie in the "
+        "fluid-solid coexistence range, and Monte Carlo from the FCC start does not melt it. "
+        "At 0.5 these numbers (and the Rust tool's) are for jittered FCC crystals, not random "
+        "packings. The PCM start of a lattice aliases against cells of a similar size, "
+        "the likely cause of the graded mesh's peak at d/h 1 below (diffusion's RMS deviation "
+        "from its own filtered reference is twice the box's there)")
+    phi, ratio = BANDWIDTH_CASE
+    for mesh, result in bandwidths.items():
+        peaks = ", ".join(f"{name[1:]}: {float(r['max_solid']):.3f}" for name, r in result.items())
+        out.append(f"- {mesh}, solid fraction {phi}, d/h {ratio:g}, max alpha_p of the default "
+                   f"diffusion by bandwidth: {peaks}")
     for mesh in MESHES:
         worst = max((value(rows, mesh, 0.5, q, "diffusion", "max_solid"), q) for q in (1.0, 2.0, 3.0))
         centre = min(value(rows, mesh, 0.5, q, "centre", "max_solid") for q in (1.0, 2.0, 3.0))
