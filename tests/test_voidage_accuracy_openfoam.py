@@ -1,6 +1,6 @@
 """voidageAccuracyFoam end to end (issue 3, the accuracy tool on an OpenFOAM mesh through the
 bridge): a small uniform blockMesh box with a jittered FCC packing at solid fraction 0.5 and
-d/h = 2, checked against values computed here from the packing file alone. About 10 s."""
+d/h = 2, checked against values computed here from the packing file alone. About 5 s."""
 import shutil
 import sys
 from pathlib import Path
@@ -14,26 +14,26 @@ sys.path.insert(0, str(ROOT / "tools"))
 import voidage_accuracy_openfoam as vao  # noqa: E402  (the driver's case writer)
 
 UTILITY = ROOT / "build" / "bin" / "voidageAccuracyFoam"
-N, H = 10, 1e-3          # 10^3 cubic cells of 1 mm
+N, H = 12, 1e-3          # 12^3 cubic cells of 1 mm
 D = 2 * H                # d/h = 2
 PHI = 0.5
 ALPHA_MIN = 0.01
 
 
 def fcc_packing(seed=7):
-    """FCC lattice at solid fraction PHI, each sphere moved by at most 0.06 d: nearest
-    neighbours are 1.14 d apart, so no two spheres overlap."""
-    vp = np.pi / 6 * D ** 3
-    a = (4 * vp / PHI) ** (1 / 3)
+    """A 4 x 4 x 4 FCC lattice filling the box (a = 3 h, nearest neighbours 1.06 d apart) with
+    random vacancies down to solid fraction PHI, each sphere moved by at most 0.03 d: no two
+    spheres overlap."""
+    a = N * H / 4
     basis = np.array([[0, 0, 0], [0.5, 0.5, 0], [0.5, 0, 0.5], [0, 0.5, 0.5]]) * a
-    k = int(np.ceil(N * H / a)) + 1
-    grid = np.array([[i, j, l] for i in range(k) for j in range(k) for l in range(k)]) * a
-    centres = (grid[:, None, :] + basis[None, :, :]).reshape(-1, 3) + 0.25 * a
-    centres = centres[np.all(centres < N * H, axis=1)]
+    grid = np.array([[i, j, l] for i in range(4) for j in range(4) for l in range(4)]) * a
+    sites = (grid[:, None, :] + basis[None, :, :]).reshape(-1, 3) + 0.25 * a
     rng = np.random.default_rng(seed)
+    keep = int(round(PHI * (N * H) ** 3 / (np.pi / 6 * D ** 3)))
+    centres = sites[rng.permutation(len(sites))[:keep]]
     step = rng.normal(size=centres.shape)
-    step *= (0.06 * D * rng.random(len(centres)) ** (1 / 3) / np.linalg.norm(step, axis=1))[:, None]
-    return np.clip(centres + step, 0, N * H * (1 - 1e-12))
+    step *= (0.03 * D * rng.random(len(centres)) ** (1 / 3) / np.linalg.norm(step, axis=1))[:, None]
+    return centres + step
 
 
 def read_field(path):
@@ -108,7 +108,7 @@ def test_reference_is_the_sphere_cell_overlap(result):
     same = quadrature(result["centres"], 16)
     assert np.max(np.abs(exact - same)) <= 1e-9
     # Against a 4x finer grid: the 16^3 midpoint rule misplaces up to half a layer of points
-    # (3/(4 m) of V_p) at each cell face; measured 0.041 RMS in solid fraction here (0.032 on
+    # (3/(4 m) of V_p) at each cell face; measured 0.029 RMS in solid fraction here (0.032 on
     # the Rust tool's random packing at solid fraction 0.3, d/h 2), tolerance 0.06.
     fine = quadrature(result["centres"], 64)
     assert np.sqrt(np.mean((exact - fine) ** 2)) <= 0.06
