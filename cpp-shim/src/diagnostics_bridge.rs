@@ -171,7 +171,7 @@ impl Diagnostics {
         guard::run(|| {
             let positions = vectors("positions", positions)?;
             // The profile reads positions and sizes only.
-            let particles = ParticleView::new(positions, positions, radii, cells)?;
+            let particles = ParticleView::without_velocities(positions, radii, cells)?;
             self.bins.accumulate(
                 vectors("cell centres", cell_centres)?,
                 cell_volumes,

@@ -53,7 +53,7 @@ impl SizeWeightedInterpolation {
         guard::run(|| {
             let positions = vectors("positions", positions)?;
             // Every slot with a radius counts here, whatever its host rank.
-            let particles = ParticleView::new(positions, positions, radii, cells)?;
+            let particles = ParticleView::without_velocities(positions, radii, cells)?;
             let len = partial.len();
             let (rows, rest) = partial.as_chunks_mut::<PARTIAL_WIDTH>();
             if !rest.is_empty() {
@@ -83,7 +83,7 @@ impl SizeWeightedInterpolation {
     ) -> Result<(), String> {
         guard::run(|| {
             let positions = vectors("positions", positions)?;
-            let particles = ParticleView::new(positions, positions, radii, cells)?;
+            let particles = ParticleView::without_velocities(positions, radii, cells)?;
             SizeWeighted::finish_vector(
                 &particles,
                 &self.index,

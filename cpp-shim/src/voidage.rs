@@ -125,7 +125,7 @@ impl Voidage {
         guard::run(|| {
             let positions = vectors("positions", positions)?;
             // The voidage models read positions, radii and cells only; velocities are not needed.
-            let particles = ParticleView::new(positions, positions, radii, cells)?;
+            let particles = ParticleView::without_velocities(positions, radii, cells)?;
             let mesh = MeshView::new(vectors("cell centres", cell_centres)?, cell_volumes)?;
             let report = match self {
                 Voidage::Centre(model) => {
@@ -157,7 +157,7 @@ impl Voidage {
     ) -> Result<VoidageSummary, String> {
         guard::run(|| {
             let positions = vectors("positions", positions)?;
-            let particles = ParticleView::new(positions, positions, radii, cells)?;
+            let particles = ParticleView::without_velocities(positions, radii, cells)?;
             let Voidage::Diffusion(d) = self else {
                 return Err(wrong_model("compute_on_mesh (diffusion only)"));
             };
@@ -201,7 +201,7 @@ impl Voidage {
     ) -> Result<VoidageSummary, String> {
         guard::run(|| {
             let positions = vectors("positions", positions)?;
-            let particles = ParticleView::new(positions, positions, radii, cells)?;
+            let particles = ParticleView::without_velocities(positions, radii, cells)?;
             let Voidage::Divided(model) = self else {
                 return Err(wrong_model("compute_divided (divided only)"));
             };

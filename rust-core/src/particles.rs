@@ -37,12 +37,28 @@ impl<'a> ParticleView<'a> {
         radii: &'a [f64],
         cells: &'a [i32],
     ) -> Result<Self> {
+        check_len("velocities", positions.len(), velocities.len())?;
+        check_finite3("velocities", velocities)?;
+        let mut view = Self::without_velocities(positions, radii, cells)?;
+        view.velocities = velocities;
+        Ok(view)
+    }
+
+    /// A view for the models that read no velocity (voidage, interpolation, diagnostics of the
+    /// positions): the same checks as [`ParticleView::new`] but one pass fewer, with `velocities`
+    /// set to the positions, which such a model must not read.
+    ///
+    /// # Errors
+    /// As [`ParticleView::new`], for positions, radii and cells.
+    pub fn without_velocities(
+        positions: &'a [[f64; 3]],
+        radii: &'a [f64],
+        cells: &'a [i32],
+    ) -> Result<Self> {
         let n = positions.len();
-        check_len("velocities", n, velocities.len())?;
         check_len("radii", n, radii.len())?;
         check_len("cells", n, cells.len())?;
         check_finite3("positions", positions)?;
-        check_finite3("velocities", velocities)?;
         check_finite("radii", radii)?;
         // LIGGGHTS hands over arrays indexed by tag: a slot of a deleted or not yet inserted
         // particle has radius 0 and must not be located on any rank.
@@ -66,7 +82,7 @@ impl<'a> ParticleView<'a> {
         }
         Ok(Self {
             positions,
-            velocities,
+            velocities: positions,
             radii,
             cells,
         })
