@@ -64,11 +64,15 @@ def test_continued_run_matches_the_uninterrupted_one(runs):
     assert a[0.04]["nParticles"] == b[0.04]["nParticles"] == a[0.0001]["nParticles"]
     # Before the restart the two runs are the same computation, to the last digit.
     assert a[0.02]["dragZ"] == first[0.02]["dragZ"]
-    # After it they differ by LIGGGHTS' backward-Euler drag increment of the last DEM step,
-    # which a run set up from a restart does not carry (docs/models.md, "Continuing a run";
-    # the fields are written with 17 digits, the pushed forces come from the restart):
-    # measured 3e-4 in the bed drag at the first step and 0.4-1 % in the inlet pressure.
-    # Asserted: the drag within 0.1 %, the inlet pressure averaged over the last 5 ms within 2 %.
+    # After it they start from the same state: the DEM restart carries the force and torque of
+    # the last DEM step (with LIGGGHTS' backward-Euler drag increment, which a run set up from a
+    # restart would otherwise lack), the pushed arrays come from the restart and the fields are
+    # written with 17 digits (docs/models.md, "Continuing a run"). Measured: the bed drag within
+    # 3e-6 at the first step after the restart (3.4e-4 without the stored forces) and 1e-4 at
+    # the end, as the contact sums' round-off grows. Asserted: 1e-4 at the first step, 0.1 % at
+    # the end, the inlet pressure averaged over the last 5 ms within 2 %.
+    t1 = min(t for t in b if t > 0.02)
+    assert b[t1]["dragZ"] == pytest.approx(a[t1]["dragZ"], rel=1e-4)
     assert b[0.04]["dragZ"] == pytest.approx(a[0.04]["dragZ"], rel=1e-3)
     pa, pb = inlet_pressure(whole), inlet_pressure(split)
     window = [t for t in pa if t > 0.035]

@@ -267,6 +267,16 @@ pub mod ffi {
             acceleration: &mut [f64],
         ) -> Result<()>;
 
+        /// Total fluid force f + K (u_K - v) of the arrays of `fix couple/cfd/force/implicit`
+        /// (force f, N; ksl K, kg/s; fluid_velocity u_K, m/s) at the particle velocities v, N.
+        fn total_of_implicit_split(
+            force: &[f64],
+            ksl: &[f64],
+            fluid_velocity: &[f64],
+            velocities: &[f64],
+            total: &mut [f64],
+        ) -> Result<()>;
+
         /// Host-cell value of a cell vector field at each particle (zero off this rank).
         fn interpolate_cell_value_vector(
             cells: &[i32],
@@ -320,6 +330,24 @@ fn interpolate_cell_value_vector(
         let field = vectors("field", field)?;
         let out = vectors_mut("out", out)?;
         coupling_core::interpolation::cell_value_vector(cells, field, out)
+    })
+}
+
+fn total_of_implicit_split(
+    force: &[f64],
+    ksl: &[f64],
+    fluid_velocity: &[f64],
+    velocities: &[f64],
+    total: &mut [f64],
+) -> Result<(), String> {
+    guard::run(|| {
+        coupling_core::forces::total_of_implicit_split(
+            vectors("force", force)?,
+            ksl,
+            vectors("fluid velocity", fluid_velocity)?,
+            vectors("velocities", velocities)?,
+            vectors_mut("total", total)?,
+        )
     })
 }
 

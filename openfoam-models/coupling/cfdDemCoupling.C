@@ -164,6 +164,20 @@ Foam::cfdDemCoupling::cfdDemCoupling
             << "Set couplingInterval to " << cfdStep/demStep
             << " or change one of the two time steps." << exit(FatalIOError);
     }
+    if (continuesFromRestart(mesh.time()))
+    {
+        if (dem_.restoreForcesOfRestart())
+        {
+            Info<< "Continuing the DEM with the force and torque of its restart" << nl;
+        }
+        else
+        {
+            WarningInFunction
+                << "The DEM restart of time " << mesh.time().timeName() << " has no stored"
+                << " forces (written by an older build): its first step starts from the"
+                << " forces LIGGGHTS recomputes, without the implicit-drag increment." << nl;
+        }
+    }
     if (needs_.fluid_acceleration)
     {
         DUDt_.reset(new fluidAcceleration(mesh));
@@ -312,7 +326,8 @@ void Foam::cfdDemCoupling::evolve
     {
         interpolation_->interpolate
         (
-            DUDt_->compute(U, phi, voidfraction), slots, flatMutable(fluidAcceleration_)
+            DUDt_->compute(U, phi, voidfraction, advanceDem), slots,
+            flatMutable(fluidAcceleration_)
         );
     }
     times_.interpolate = seconds(clock) - times_.dem - times_.locate - times_.voidage;
@@ -328,6 +343,35 @@ void Foam::cfdDemCoupling::evolve
             flat(fluidAcceleration_), dt, force
         );
     });
+
+    // A continued run's start state is not pushed (below): LIGGGHTS keeps the arrays of its
+    // restart, those the uninterrupted run pushed at this time. The force they make up is the
+    // one its next DEM steps feel, so the diagnostics (contact force of the next step) and the
+    // start particle file take that force rather than the one just recomputed.
+    const bool pushes = advanceDem || !continuesFromRestart(mesh_.time());
+    if (!pushes)
+    {
+        vectorField interpolated(nSlots);
+        std::copy
+        (
+            dem_.fluidVelocity(), dem_.fluidVelocity() + 3*nSlots,
+            flatMutable(interpolated).data()
+        );
+        dem_.pullPushedArrays();
+        vectorField total(nSlots);
+        checkedStep("force of the DEM restart", [&]
+        {
+            coupling::total_of_implicit_split
+            (
+                rust::Slice<const double>(dem_.force(), size_t(3*nSlots)),
+                rust::Slice<const double>(dem_.dragCoefficient(), size_t(nSlots)),
+                rust::Slice<const double>(dem_.fluidVelocity(), size_t(3*nSlots)),
+                slots.velocitySlice(), flatMutable(total)
+            );
+        });
+        std::copy(flat(total).begin(), flat(total).end(), dem_.force());
+        std::copy(flat(interpolated).begin(), flat(interpolated).end(), dem_.fluidVelocity());
+    }
 
     const scalar forcesDone = seconds(clock);
 
@@ -399,7 +443,7 @@ void Foam::cfdDemCoupling::evolve
         );
     }
 
-    if (implicitDrag())
+    if (pushes && implicitDrag())
     {
         checkedStep("implicit drag", [&]
         {
@@ -414,7 +458,7 @@ void Foam::cfdDemCoupling::evolve
     // A continued run's start state keeps the arrays the DEM restart brought back (dragforce,
     // Ksl, uf: what the uninterrupted run pushed at this time, computed with the fluid of the
     // step before); pushing the ones just recomputed from the written fluid would differ.
-    if (advanceDem || !continuesFromRestart(mesh_.time()))
+    if (pushes)
     {
         dem_.push();
     }
@@ -515,5 +559,6 @@ void Foam::cfdDemCoupling::writeRestart()
     // Written at the CFD write times, so that the two restart together.
     const fileName dir("../DEM/restart");
     if (Pstream::master()) mkDir(dir);
+    dem_.saveForcesForRestart();
     dem_.command("write_restart " + std::string(restartName(mesh_.time())));
 }

@@ -102,7 +102,8 @@ const Foam::volVectorField& Foam::fluidAcceleration::compute
 (
     const volVectorField& U,
     const surfaceScalarField& phi,
-    const volScalarField& voidfraction
+    const volScalarField& voidfraction,
+    bool advance
 )
 {
     // Patch values; on a coupled patch the neighbour cell's value (the weight blends it).
@@ -140,7 +141,10 @@ const Foam::volVectorField& Foam::fluidAcceleration::compute
             flatMutable(DUDt_.primitiveFieldRef())
         );
     });
-    previousU_.primitiveFieldRef() = U.primitiveField();
-    hasPrevious_ = true;
+    if (advance)
+    {
+        previousU_.primitiveFieldRef() = U.primitiveField();
+        hasPrevious_ = true;
+    }
     return DUDt_;
 }

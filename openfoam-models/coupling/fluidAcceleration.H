@@ -59,12 +59,15 @@ public:
     explicit fluidAcceleration(const fvMesh& mesh);
 
     //- Du/Dt of the interstitial velocity U [m/s^2]; phi is the superficial flux.
-    //  Call once per coupling step: it moves U_prev on.
+    //  Call once per coupling step with advance = true: that moves U_prev on.
+    //  The start state's call (before the first step) leaves it, so that a
+    //  continued run's first step sees the U_prev it read.
     const volVectorField& compute
     (
         const volVectorField& U,
         const surfaceScalarField& phi,
-        const volScalarField& voidfraction
+        const volScalarField& voidfraction,
+        bool advance
     );
 };
 

@@ -9,9 +9,17 @@
 #include "IOstreams.H"
 #include "OSspecific.H"
 
+#include <algorithm>
 #include <cstdlib>
 #include <string>
 #include <vector>
+
+// The velocity-Verlet state between two DEM steps is x, v and the force and torque of the last
+// step (the next step's first half kick reads them). A restart file keeps x and v only, and
+// LIGGGHTS recomputes f at the set-up of the continued run, without the implicit-drag increment
+// that couple/cfd/force/implicit (CrankNicolson) adds to f in end_of_step; the restart run then
+// starts from a slightly different state. This fix carries f and torque through the restart.
+#define RESTART_FORCE_FIX "couplingRestartForce"
 
 struct Foam::liggghtsCoupling::implementation
 {
@@ -95,6 +103,17 @@ Foam::liggghtsCoupling::liggghtsCoupling
             << " relative to " << Foam::cwd() << exit(FatalError);
     }
     lammps_file(impl_->lmp, const_cast<char*>(script.c_str()));
+    // Per-atom store of the force and torque at a restart (saveForcesForRestart): defined after
+    // the script's read_restart, so LIGGGHTS hands it the values of the restart file.
+    lammps_command
+    (
+        impl_->lmp,
+        const_cast<char*>
+        (
+            "fix " RESTART_FORCE_FIX " all property/atom " RESTART_FORCE_FIX
+            " vector yes no no 0 0 0 0 0 0"
+        )
+    );
     // Set up the fixes once so that the coupling arrays exist before the first pull.
     lammps_command(impl_->lmp, const_cast<char*>("run 0"));
     impl_->firstRun = false;
@@ -149,6 +168,128 @@ void Foam::liggghtsCoupling::run(label nSteps)
         "run " + std::to_string(nSteps) + (impl_->firstRun ? "" : " pre no post no");
     lammps_command(impl_->lmp, const_cast<char*>(line.c_str()));
     impl_->firstRun = false;
+}
+
+
+namespace
+{
+    // Local atoms' force and torque rows and the restart store (6 values per atom).
+    struct forceRows
+    {
+        int nlocal;
+        double** f;
+        double** torque;
+        double** store;
+    };
+
+    forceRows localForceRows(void* lmp)
+    {
+        return
+        {
+            *static_cast<int*>(lammps_extract_global(lmp, const_cast<char*>("nlocal"))),
+            static_cast<double**>(lammps_extract_atom(lmp, const_cast<char*>("f"))),
+            static_cast<double**>(lammps_extract_atom(lmp, const_cast<char*>("torque"))),
+            static_cast<double**>
+            (
+                lammps_extract_fix(lmp, const_cast<char*>(RESTART_FORCE_FIX), 1, 2, 0, 0)
+            )
+        };
+    }
+}
+
+
+void Foam::liggghtsCoupling::saveForcesForRestart()
+{
+    const forceRows rows(localForceRows(impl_->lmp));
+    for (int i = 0; i < rows.nlocal; ++i)
+    {
+        for (int k = 0; k < 3; ++k)
+        {
+            rows.store[i][k] = rows.f[i][k];
+            rows.store[i][3 + k] = rows.torque ? rows.torque[i][k] : 0;
+        }
+    }
+}
+
+
+bool Foam::liggghtsCoupling::restoreForcesOfRestart()
+{
+    const forceRows rows(localForceRows(impl_->lmp));
+    // A restart written without the store (an older build) holds zeros: every particle feels
+    // gravity, so a stored force of zero everywhere means there is nothing to restore.
+    int stored = 0;
+    for (int i = 0; i < rows.nlocal && !stored; ++i)
+    {
+        for (int k = 0; k < 6; ++k)
+        {
+            if (rows.store[i][k] != 0) stored = 1;
+        }
+    }
+    int any = 0;
+    MPI_Allreduce(&stored, &any, 1, MPI_INT, MPI_MAX, impl_->comm);
+    if (!any) return false;
+    for (int i = 0; i < rows.nlocal; ++i)
+    {
+        for (int k = 0; k < 3; ++k)
+        {
+            rows.f[i][k] = rows.store[i][k];
+            if (rows.torque) rows.torque[i][k] = rows.store[i][3 + k];
+        }
+    }
+    return true;
+}
+
+
+namespace
+{
+    // Per-atom values of a fix (per-atom vector if nComponents == 1, else array) into a
+    // tag-indexed array of every rank (zero for a tag no rank holds). False if no such fix.
+    bool gatherFixByTag
+    (
+        void* lmp,
+        MPI_Comm comm,
+        const char* fixId,
+        int nComponents,
+        int slots,
+        double* out
+    )
+    {
+        void* data = lammps_extract_fix(lmp, const_cast<char*>(fixId), 1, nComponents == 1 ? 1 : 2, 0, 0);
+        int found = data ? 1 : 0;
+        int everywhere = 0;
+        MPI_Allreduce(&found, &everywhere, 1, MPI_INT, MPI_MIN, comm);
+        if (!everywhere) return false;
+        const int nlocal = *static_cast<int*>(lammps_extract_global(lmp, const_cast<char*>("nlocal")));
+        const int* tag = static_cast<int*>(lammps_extract_atom(lmp, const_cast<char*>("id")));
+        std::fill(out, out + size_t(nComponents)*slots, 0.0);
+        for (int i = 0; i < nlocal; ++i)
+        {
+            const int slot = tag[i] - 1;
+            if (slot < 0 || slot >= slots) continue;
+            for (int k = 0; k < nComponents; ++k)
+            {
+                out[size_t(nComponents)*slot + k] = nComponents == 1
+                    ? static_cast<double*>(data)[i]
+                    : static_cast<double**>(data)[i][k];
+            }
+        }
+        MPI_Allreduce(MPI_IN_PLACE, out, nComponents*slots, MPI_DOUBLE, MPI_SUM, comm);
+        return true;
+    }
+}
+
+
+void Foam::liggghtsCoupling::pullPushedArrays()
+{
+    const int n = impl_->slots;
+    if (n < 1) return;
+    gatherFixByTag(impl_->lmp, impl_->comm, "dragforce", 3, n, impl_->force[0]);
+    if (!impl_->implicitDrag
+     || !gatherFixByTag(impl_->lmp, impl_->comm, "Ksl", 1, n, impl_->ksl[0])
+     || !gatherFixByTag(impl_->lmp, impl_->comm, "uf", 3, n, impl_->uf[0]))
+    {
+        std::fill(impl_->ksl[0], impl_->ksl[0] + n, 0.0);
+    }
 }
 
 

@@ -71,6 +71,17 @@ public:
     //- Run one LIGGGHTS input command (e.g. write_restart)
     void command(const std::string& line);
 
+    //- Copy each particle's force and torque of the last DEM step into
+    //  the per-atom store that goes into the restart file; call just
+    //  before write_restart
+    void saveForcesForRestart();
+
+    //- After the start of a run read from a restart, put the stored
+    //  force and torque back (LIGGGHTS' set-up recomputed them without the
+    //  implicit-drag increment), so the first DEM step continues the
+    //  written state exactly. False if the restart has no stored forces.
+    bool restoreForcesOfRestart();
+
     //- Pull positions, velocities and radii; resizes the arrays when the
     //  highest tag changed. Returns the number of slots (highest tag).
     label pull();
@@ -94,6 +105,12 @@ public:
 
     //- Fluid velocity at each slot [m/s], nSlots()*3 values
     double* fluidVelocity();
+
+    //- The reverse of push(): read back the arrays LIGGGHTS holds
+    //  (dragforce, and with implicitDrag Ksl and uf; after a restart, those
+    //  of the restart file) into force(), dragCoefficient() and
+    //  fluidVelocity(); Ksl zero without implicitDrag
+    void pullPushedArrays();
 
     //- Hand the force array to the DEM (zero torque alongside), and with
     //  implicitDrag the drag coefficients and fluid velocities

@@ -118,6 +118,40 @@ pub fn split_for_implicit_drag(
     Ok(())
 }
 
+/// The inverse of [`split_for_implicit_drag`]: the total fluid force F = f + K (u_K - v) that
+/// `fix couple/cfd/force/implicit` applies at the particle velocity `velocity` (m/s), from its
+/// arrays `force` (f, N), `ksl` (K, kg/s) and `fluid_velocity` (u_K, m/s), into `total` (N).
+/// A continued run reads these arrays from the DEM restart and so recovers the force of the
+/// coupling step the uninterrupted run had computed there.
+///
+/// # Errors
+/// [`CouplingError::LengthMismatch`] unless all slices have one entry per particle;
+/// [`CouplingError::NonFinite`] if a result is not finite. `total` is written only on success.
+pub fn total_of_implicit_split(
+    force: &[[f64; 3]],
+    ksl: &[f64],
+    fluid_velocity: &[[f64; 3]],
+    velocity: &[[f64; 3]],
+    total: &mut [[f64; 3]],
+) -> Result<()> {
+    let n = total.len();
+    check_len("force", n, force.len())?;
+    check_len("ksl", n, ksl.len())?;
+    check_len("fluid_velocity", n, fluid_velocity.len())?;
+    check_len("velocity", n, velocity.len())?;
+    let at = |i: usize, d: usize| force[i][d] + ksl[i] * (fluid_velocity[i][d] - velocity[i][d]);
+    if let Some(index) = (0..n).find(|&i| (0..3).any(|d| !at(i, d).is_finite())) {
+        return Err(CouplingError::NonFinite {
+            what: "total of the implicit split",
+            index,
+        });
+    }
+    for (i, t) in total.iter_mut().enumerate() {
+        *t = [at(i, 0), at(i, 1), at(i, 2)];
+    }
+    Ok(())
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -274,5 +308,52 @@ mod tests {
         assert_eq!(force, [[1.0, 2.0, 3.0]]);
         assert_eq!(fluid_velocity, [[4.0, 5.0, 6.0]]);
         assert_eq!(ksl, [9.0]);
+    }
+
+    #[test]
+    fn the_total_of_the_split_is_the_force_it_was_split_from() {
+        // Split a force with both linearisations, then recover it at v^n. The drag part is
+        // k_d (u - v) of the fluid velocity below; the second particle has no drag.
+        let (k, u) = (2e-3, [0.1, 0.0, 0.4]);
+        let velocity = [[0.01, 0.02, -0.3], [0.0, 0.0, 0.1]];
+        let drag = [
+            [
+                k * (u[0] - velocity[0][0]),
+                k * (u[1] - velocity[0][1]),
+                k * (u[2] - velocity[0][2]),
+            ],
+            [0.0; 3],
+        ];
+        let total_in = [[0.5, -0.1, 2.0], [0.0, 0.0, -0.4]];
+        for mode in [
+            ImplicitDrag::Particle,
+            ImplicitDrag::Mixture {
+                with_pressure_gradient: true,
+            },
+        ] {
+            let mut force = total_in;
+            let mut fluid_velocity = [u, [0.0; 3]];
+            let mut ksl = [0.0; 2];
+            split_for_implicit_drag(
+                mode,
+                &DragLinearisation {
+                    drag: &drag,
+                    drag_coefficient: &[k, 0.0],
+                    fluid_fraction: &[0.6, 1.0],
+                    velocity: &velocity,
+                },
+                &mut force,
+                &mut fluid_velocity,
+                &mut ksl,
+            )
+            .unwrap();
+            let mut total = [[f64::NAN; 3]; 2];
+            total_of_implicit_split(&force, &ksl, &fluid_velocity, &velocity, &mut total).unwrap();
+            for (got, want) in total.iter().zip(&total_in) {
+                for d in 0..3 {
+                    assert!((got[d] - want[d]).abs() < 1e-15, "{mode:?}: {total:?}");
+                }
+            }
+        }
     }
 }

@@ -19,6 +19,8 @@ pub mod pressure_gradient;
 pub mod virtual_mass;
 
 pub use compute::{compute_forces, FluidAtParticles, ForceOutputs};
-pub use implicit_drag::{split_for_implicit_drag, DragLinearisation, ImplicitDrag};
+pub use implicit_drag::{
+    split_for_implicit_drag, total_of_implicit_split, DragLinearisation, ImplicitDrag,
+};
 pub use model::{ForceModel, ForceModelSettings, VALID_NAMES};
 pub use virtual_mass::VirtualMass;
