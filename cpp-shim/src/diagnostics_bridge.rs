@@ -27,8 +27,10 @@ pub mod ffi {
         fn n_classes(self: &Diagnostics) -> usize;
         fn n_bins(self: &Diagnostics) -> usize;
         fn bin_centre(self: &Diagnostics, bin: usize) -> f64;
-        /// Fills `sums` with 7 values per class: count, sum |f_pf|, sum |f_c|, sum buoyant
-        /// weight, sum axial velocity, front, rear. Returns whether the contact sums are defined.
+        /// Fills `sums` with 8 values per class: count, sum |f_pf|, sum |f_c| (step average),
+        /// sum buoyant weight, sum axial velocity, front, rear, sum of the DEM-sampled mean
+        /// |f_c| (N; 0 when `contact_force_dem`, one value per particle, is empty). Returns
+        /// whether the step-averaged contact sums are defined.
         #[allow(clippy::too_many_arguments)]
         fn accumulate_classes(
             self: &mut Diagnostics,
@@ -37,6 +39,7 @@ pub mod ffi {
             radii: &[f64],
             cells: &[i32],
             fluid_force: &[f64],
+            contact_force_dem: &[f64],
             dt: f64,
             sums: &mut [f64],
         ) -> Result<bool>;
@@ -56,7 +59,7 @@ pub mod ffi {
 }
 
 /// Number of values per class handed over by `accumulate_classes`.
-const CLASS_VALUES: usize = 7;
+const CLASS_VALUES: usize = 8;
 
 pub struct Diagnostics {
     classes: ClassStatistics,
@@ -118,6 +121,7 @@ impl Diagnostics {
         radii: &[f64],
         cells: &[i32],
         fluid_force: &[f64],
+        contact_force_dem: &[f64],
         dt: f64,
         sums: &mut [f64],
     ) -> Result<bool, String> {
@@ -139,6 +143,7 @@ impl Diagnostics {
             self.classes.accumulate(
                 &particles,
                 vectors("fluid force", fluid_force)?,
+                contact_force_dem,
                 dt,
                 &mut self.sums,
             )?;
@@ -151,6 +156,7 @@ impl Diagnostics {
                     s.axial_velocity,
                     s.front,
                     s.rear,
+                    s.contact_force_dem,
                 ]);
             }
             Ok(self.classes.contact_defined())

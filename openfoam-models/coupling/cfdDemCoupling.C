@@ -145,7 +145,8 @@ Foam::cfdDemCoupling::cfdDemCoupling
     (
         readScript(dict_),
         demVariables(mesh.time(), implicitDrag()),
-        implicitDrag()
+        implicitDrag(),
+        couplingInterval_
     ),
     startTimeName_(mesh.time().timeName()),
     localBounds_(mesh.points(), false),
@@ -170,7 +171,13 @@ Foam::cfdDemCoupling::cfdDemCoupling
     }
     if (dict_.found("diagnostics"))
     {
-        diagnostics_.reset(new couplingDiagnostics(mesh, dict_.subDict("diagnostics"), rho.value()));
+        diagnostics_.reset
+        (
+            new couplingDiagnostics
+            (
+                mesh, dict_.subDict("diagnostics"), rho.value(), dem_.hasContactForce()
+            )
+        );
     }
 
     Info<< "Coupling: " << couplingInterval_ << " DEM steps of " << demStep
@@ -374,10 +381,16 @@ void Foam::cfdDemCoupling::evolve
     times_.exchange = exchangeDone - forcesDone;
     if (diagnostics_.valid())
     {
+        const rust::Slice<const double> demContactForce
+        (
+            dem_.hasContactForce()
+          ? rust::Slice<const double>(dem_.contactForceMagnitude(), size_t(nSlots))
+          : rust::Slice<const double>()
+        );
         diagnostics_->update
         (
-            slots, rust::Slice<const double>(dem_.force(), size_t(3*nSlots)), voidfraction,
-            advanceDem
+            slots, rust::Slice<const double>(dem_.force(), size_t(3*nSlots)), demContactForce,
+            voidfraction, advanceDem
         );
     }
 

@@ -8,8 +8,8 @@
 namespace
 {
     // Values per class from the bridge: count, |f_pf|, |f_c|, buoyant weight, axial velocity,
-    // front, rear.
-    constexpr int nClassValues = 7;
+    // front, rear, DEM-sampled |f_c|.
+    constexpr int nClassValues = 8;
 
     rust::Box<coupling::Diagnostics> makeDiagnostics
     (
@@ -56,11 +56,13 @@ Foam::couplingDiagnostics::couplingDiagnostics
 (
     const fvMesh& mesh,
     const dictionary& dict,
-    scalar fluidDensity
+    scalar fluidDensity,
+    bool demContactForce
 )
 :
     mesh_(mesh),
     dict_(dict),
+    demContactForce_(demContactForce),
     diagnostics_(makeDiagnostics(mesh, dict, fluidDensity)),
     profileTimes_(dict.getOrDefault<scalarList>("profileTimes", scalarList())),
     classSums_(nClassValues*diagnostics_->n_classes(), Zero),
@@ -88,6 +90,10 @@ void Foam::couplingDiagnostics::openLog()
         {
             os  << ',' << column << '_' << tag;
         }
+        if (demContactForce_)
+        {
+            os  << ",sigmaColDem_" << tag;
+        }
     }
     os  << nl;
 }
@@ -97,6 +103,7 @@ void Foam::couplingDiagnostics::update
 (
     const particleSlots& slots,
     rust::Slice<const double> fluidForce,
+    rust::Slice<const double> demContactForce,
     const volScalarField& voidfraction,
     bool log
 )
@@ -106,7 +113,7 @@ void Foam::couplingDiagnostics::update
         diagnostics_->accumulate_classes
         (
             slots.positionSlice(), slots.velocitySlice(), slots.radiusSlice(), slots.cellSlice(),
-            fluidForce, mesh_.time().deltaTValue(), flatMutable(classSums_)
+            fluidForce, demContactForce, mesh_.time().deltaTValue(), flatMutable(classSums_)
         );
     });
 
@@ -134,24 +141,31 @@ void Foam::couplingDiagnostics::update
         scalarList all(nClassValues, Zero);
         all[5] = -GREAT;
         all[6] = GREAT;
-        auto row = [&os](scalar count, scalar fpf, scalar fc, scalar weight, scalar w, scalar front, scalar rear)
+        // s: the nClassValues sums of a class, front and rear already combined.
+        auto row = [&os, this](const scalar* s, scalar front, scalar rear)
         {
+            const scalar count = s[0], weight = s[3];
             const bool any = count > 0;
-            os  << ',' << count << ',' << (any ? fpf/weight : 0) << ',' << (any ? fc/weight : 0)
-                << ',' << (any ? w/count : 0) << ',' << (any ? front : 0) << ',' << (any ? rear : 0);
+            os  << ',' << count << ',' << (any ? s[1]/weight : 0) << ',' << (any ? s[2]/weight : 0)
+                << ',' << (any ? s[4]/count : 0) << ',' << (any ? front : 0) << ','
+                << (any ? rear : 0);
+            if (demContactForce_)
+            {
+                os  << ',' << (any ? s[7]/weight : 0);
+            }
         };
         for (label k = 0; k < n; ++k)
         {
             const scalar* s = &sums[nClassValues*k];
-            row(s[0], s[1], s[2], s[3], s[4], fronts[k], rears[k]);
-            for (int j = 0; j < 5; ++j) all[j] += s[j];
+            row(s, fronts[k], rears[k]);
+            for (int j : {0, 1, 2, 3, 4, 7}) all[j] += s[j];
             if (s[0] > 0)
             {
                 all[5] = max(all[5], fronts[k]);
                 all[6] = min(all[6], rears[k]);
             }
         }
-        row(all[0], all[1], all[2], all[3], all[4], all[5], all[6]);
+        row(all.cdata(), all[5], all[6]);
         os  << nl;
         os.flush();
     }

@@ -11,7 +11,10 @@ Description
       |fluid force less hydrostatic buoyancy| / mean buoyant weight),
       sigmaCol_k (mean |contact force| / mean buoyant weight; 0 at the
       first step), wAxial_k (mean velocity along the axis, m/s), front_k
-      and rear_k (max / min position along the axis, m);
+      and rear_k (max / min position along the axis, m), and when the DEM
+      script has the contactForceDem fix (liggghts-case/coupling.lmp)
+      sigmaColDem_k (as sigmaCol_k, with |contact force| sampled at every
+      DEM step and averaged over the CFD step);
     - postProcessing/cfdDemCoupling/profiles/<time>.csv at profileTimes:
       z, solidFractionAxis, solidFractionSection, solidFraction_<k>.
 
@@ -51,6 +54,8 @@ class couplingDiagnostics
 {
     const fvMesh& mesh_;
     const dictionary dict_;
+    //- Whether the DEM exports the per-step contact force (sigmaColDem)
+    const bool demContactForce_;
     rust::Box<coupling::Diagnostics> diagnostics_;
     scalarList profileTimes_;
     label nextProfile_ = 0;
@@ -64,14 +69,23 @@ class couplingDiagnostics
 
 public:
 
-    couplingDiagnostics(const fvMesh& mesh, const dictionary& dict, scalar fluidDensity);
+    couplingDiagnostics
+    (
+        const fvMesh& mesh,
+        const dictionary& dict,
+        scalar fluidDensity,
+        bool demContactForce
+    );
 
-    //- One coupling step: the forces just computed (3 per slot, N); log
-    //  false for the start state (it only primes the contact-force state)
+    //- One coupling step: the forces just computed (3 per slot, N), the
+    //  DEM's mean |contact force| over the step (1 per slot, N; empty when
+    //  not exported); log false for the start state (it only primes the
+    //  contact-force state)
     void update
     (
         const particleSlots& slots,
         rust::Slice<const double> fluidForce,
+        rust::Slice<const double> demContactForce,
         const volScalarField& voidfraction,
         bool log
     );

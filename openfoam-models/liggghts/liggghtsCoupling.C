@@ -9,9 +9,18 @@
 #include "IOstreams.H"
 #include "OSspecific.H"
 
+#include <algorithm>
+#include <cstdint>
 #include <cstdlib>
 #include <string>
 #include <vector>
+
+namespace
+{
+    // Fix of liggghts-case/coupling.lmp: per particle, mean |contact force| over the DEM steps
+    // of the last coupling step (fix ave/atom 1 N N).
+    const char* const contactForceFix = "contactForceDem";
+}
 
 struct Foam::liggghtsCoupling::implementation
 {
@@ -20,6 +29,7 @@ struct Foam::liggghtsCoupling::implementation
     bool startedMpi = false;
     bool firstRun = true;
     bool implicitDrag = false;
+    label couplingInterval = 1;
     int slots = 0;
     // LIGGGHTS-allocated arrays (double** with contiguous rows).
     double** x = nullptr;
@@ -29,6 +39,10 @@ struct Foam::liggghtsCoupling::implementation
     double** torque = nullptr;
     double** ksl = nullptr;
     double** uf = nullptr;
+    // Mean |contact force| per slot [N] (fix contactForceDem), empty when the script lacks the
+    // fix or its averaging windows do not end on the coupling steps.
+    bool haveContactForce = false;
+    std::vector<double> contactForce;
 
     static void release(double**& array)
     {
@@ -62,12 +76,14 @@ Foam::liggghtsCoupling::liggghtsCoupling
 (
     const fileName& script,
     const List<Pair<string>>& variables,
-    bool implicitDrag
+    bool implicitDrag,
+    label couplingInterval
 )
 :
     impl_(new implementation)
 {
     impl_->implicitDrag = implicitDrag;
+    impl_->couplingInterval = couplingInterval;
     int initialised = 0;
     MPI_Initialized(&initialised);
     if (!initialised)
@@ -79,7 +95,12 @@ Foam::liggghtsCoupling::liggghtsCoupling
 
     // "-screen none" crashes 3.8.0 (insert/pack writes to the screen): keep it on stdout but
     // quiet the echo; the log goes to log.liggghts.
-    std::vector<std::string> args{"liggghts", "-log", "log.liggghts", "-echo", "none"};
+    // couplingInterval sets the averaging window of the contactForceDem fix.
+    std::vector<std::string> args
+    {
+        "liggghts", "-log", "log.liggghts", "-echo", "none",
+        "-var", "couplingInterval", std::to_string(couplingInterval)
+    };
     for (const Pair<string>& v : variables)
     {
         args.insert(args.end(), {"-var", v.first(), v.second()});
@@ -98,6 +119,28 @@ Foam::liggghtsCoupling::liggghtsCoupling
     // Set up the fixes once so that the coupling arrays exist before the first pull.
     lammps_command(impl_->lmp, const_cast<char*>("run 0"));
     impl_->firstRun = false;
+
+    // fix ave/atom 1 N N closes its windows at multiples of N of the DEM step count; the
+    // solver pulls every N steps from here, so the two agree only if this step is a multiple.
+    // A rank without atoms may hold a null per-atom vector: agree over the ranks, since
+    // pullContactForce() is collective.
+    // (Separate buffers: MPI_IN_PLACE is an old-style cast.)
+    int here = lammps_extract_fix(impl_->lmp, contactForceFix, 1, 1, 0, 0) != nullptr;
+    int found = 0;
+    MPI_Allreduce(&here, &found, 1, MPI_INT, MPI_MAX, impl_->comm);
+    impl_->haveContactForce = found != 0;
+    const int64_t step = *static_cast<int64_t*>
+    (
+        lammps_extract_global(impl_->lmp, "ntimestep")
+    );
+    if (impl_->haveContactForce && step % couplingInterval != 0)
+    {
+        WarningInFunction
+            << "DEM step " << step << " at the start is not a multiple of couplingInterval "
+            << couplingInterval << ": fix " << contactForceFix << " would average across"
+            << " coupling steps; its contact forces are not used." << endl;
+        impl_->haveContactForce = false;
+    }
 }
 
 
@@ -171,7 +214,56 @@ Foam::label Foam::liggghtsCoupling::pull()
         data_liggghts_to_of("v", "vector-atom", impl_->lmp, reinterpret_cast<void*&>(impl_->v), "double");
         data_liggghts_to_of("radius", "scalar-atom", impl_->lmp, reinterpret_cast<void*&>(impl_->radius), "double");
     }
+    if (impl_->haveContactForce)
+    {
+        pullContactForce();
+    }
     return impl_->slots;
+}
+
+
+void Foam::liggghtsCoupling::pullContactForce()
+{
+    // The fix's vector is per local atom (it migrates with the atoms): scatter it into the
+    // tag-indexed slots and sum over the ranks, as data_liggghts_to_of does for x.
+    std::vector<double> slotValues(size_t(impl_->slots), 0.0);
+    const double* local = static_cast<const double*>
+    (
+        lammps_extract_fix(impl_->lmp, contactForceFix, 1, 1, 0, 0)
+    );
+    const int nLocal = *static_cast<int*>(lammps_extract_global(impl_->lmp, "nlocal"));
+    const int* tags = static_cast<const int*>(lammps_extract_atom(impl_->lmp, "id"));
+    if (local && tags)
+    {
+        for (int i = 0; i < nLocal; ++i)
+        {
+            if (tags[i] >= 1 && tags[i] <= impl_->slots)
+            {
+                slotValues[size_t(tags[i] - 1)] = local[i];
+            }
+        }
+    }
+    impl_->contactForce.assign(slotValues.size(), 0.0);
+    if (!slotValues.empty())
+    {
+        MPI_Allreduce
+        (
+            slotValues.data(), impl_->contactForce.data(), int(slotValues.size()), MPI_DOUBLE,
+            MPI_SUM, impl_->comm
+        );
+    }
+}
+
+
+bool Foam::liggghtsCoupling::hasContactForce() const
+{
+    return impl_->haveContactForce;
+}
+
+
+const double* Foam::liggghtsCoupling::contactForceMagnitude() const
+{
+    return impl_->contactForce.data();
 }
 
 

@@ -38,6 +38,8 @@ class liggghtsCoupling
     struct implementation;
     std::unique_ptr<implementation> impl_;
 
+    void pullContactForce();
+
 public:
 
     //- Start LIGGGHTS on a duplicate of MPI_COMM_WORLD and read the script
@@ -47,11 +49,15 @@ public:
     //  'variable name index ...' line does not override. With implicitDrag
     //  the script's force fix is couple/cfd/force/implicit, which also takes
     //  the per-particle drag coefficient and fluid velocity (push()).
+    //  couplingInterval (DEM steps per run()) is passed as the variable
+    //  couplingInterval, the averaging window of the script's optional
+    //  contactForceDem fix (contactForceMagnitude()).
     liggghtsCoupling
     (
         const fileName& script,
         const List<Pair<string>>& variables,
-        bool implicitDrag
+        bool implicitDrag,
+        label couplingInterval
     );
 
     ~liggghtsCoupling();
@@ -71,7 +77,8 @@ public:
     //- Run one LIGGGHTS input command (e.g. write_restart)
     void command(const std::string& line);
 
-    //- Pull positions, velocities and radii; resizes the arrays when the
+    //- Pull positions, velocities and radii (and the mean contact force
+    //  when the script has the fix); resizes the arrays when the
     //  highest tag changed. Returns the number of slots (highest tag).
     label pull();
 
@@ -84,6 +91,15 @@ public:
     const double* velocities() const;
     //- [m], zero for an empty slot
     const double* radii() const;
+
+    //- Whether the script has the contactForceDem fix (and its windows
+    //  end on the coupling steps)
+    bool hasContactForce() const;
+
+    //- With hasContactForce(): mean over the DEM steps of the last run()
+    //  of |contact force| (pair + wall) per slot [N], nSlots() values, zero
+    //  for an empty slot
+    const double* contactForceMagnitude() const;
 
     //- Fluid force per slot [N], nSlots()*3 values, filled by the caller;
     //  with implicitDrag the force less the drag

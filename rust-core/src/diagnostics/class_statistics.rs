@@ -7,7 +7,7 @@
 use nalgebra::Vector3;
 
 use super::buoyant_weight;
-use crate::error::{check_len, check_open, CouplingError, Result};
+use crate::error::{check_finite, check_len, check_open, CouplingError, Result};
 use crate::particles::ParticleView;
 
 /// Sums over the particles of one size class on one rank (SI units).
@@ -19,6 +19,11 @@ pub struct ClassSums {
     pub fluid_force: f64,
     /// sum |f_c|, N: the contact force (wall and particle contacts) averaged over the last CFD step.
     pub contact_force: f64,
+    /// sum over the particles of mean_DEM |f_c|, N: each particle's contact force magnitude
+    /// sampled at every DEM step of the last CFD step and averaged (LIGGGHTS fix
+    /// contactForceDem). At least the step average's magnitude up to the drag treatment; 0 when
+    /// the DEM does not export it.
+    pub contact_force_dem: f64,
     /// sum (rho_p - rho_f) V_p |g|, N.
     pub buoyant_weight: f64,
     /// sum v . e, m/s, with e the unit flow axis (against gravity).
@@ -35,6 +40,7 @@ impl Default for ClassSums {
             count: 0.0,
             fluid_force: 0.0,
             contact_force: 0.0,
+            contact_force_dem: 0.0,
             buoyant_weight: 0.0,
             axial_velocity: 0.0,
             front: f64::NEG_INFINITY,
@@ -54,6 +60,13 @@ impl ClassSums {
     #[must_use]
     pub fn sigma_contact(&self) -> f64 {
         ratio(self.contact_force, self.buoyant_weight)
+    }
+
+    /// sigma_col (eq 22) with |f_c| sampled at every DEM step: mean over the particles of
+    /// mean_DEM |f_c| / mean buoyant weight; 0 for an empty class or without the DEM values.
+    #[must_use]
+    pub fn sigma_contact_dem(&self) -> f64 {
+        ratio(self.contact_force_dem, self.buoyant_weight)
     }
 
     /// Mean axial particle velocity, m/s; 0 for an empty class.
@@ -166,21 +179,31 @@ impl ClassStatistics {
     /// Fills `sums[k]` for each class k (`sums.len()` = classes) from the particles located on
     /// this rank. `fluid_force` is the force just computed (N, 3 per particle), which the DEM
     /// applies during the next step; the one of the previous call, kept here, is the force that
-    /// acted during the step that just ended. `dt` is the CFD step, s. A particle that changed
-    /// rank during the step has no old force here: its contact force is off by that force for
-    /// one step.
+    /// acted during the step that just ended. `contact_force_dem` is, per particle, the mean
+    /// over the DEM steps of the step that just ended of |f_c| (N), or empty when the DEM does
+    /// not export it (then [`ClassSums::contact_force_dem`] stays 0). `dt` is the CFD step, s.
+    /// A particle that changed rank during the step has no old force here: its step-averaged
+    /// contact force is off by that force for one step.
     ///
     /// # Errors
-    /// [`CouplingError::LengthMismatch`] on slice lengths; [`CouplingError::OutOfRange`] for `dt`.
+    /// [`CouplingError::LengthMismatch`] on slice lengths; [`CouplingError::OutOfRange`] for `dt`;
+    /// [`CouplingError::NonFinite`] for a non-finite `contact_force_dem`.
     pub fn accumulate(
         &mut self,
         particles: &ParticleView,
         fluid_force: &[[f64; 3]],
+        contact_force_dem: &[f64],
         dt: f64,
         sums: &mut [ClassSums],
     ) -> Result<()> {
         let n = particles.len();
         check_len("fluid_force", n, fluid_force.len())?;
+        if !contact_force_dem.is_empty() {
+            check_len("contact_force_dem", n, contact_force_dem.len())?;
+            // Only the particles of this rank are summed, but a NaN anywhere means a broken
+            // export: refuse it rather than write it.
+            check_finite("contact_force_dem", contact_force_dem)?;
+        }
         check_len("class sums", self.n_classes(), sums.len())?;
         check_open("deltaT", dt, 0.0, f64::INFINITY, "(0, inf) s")?;
         if self.previous_velocity.len() != n {
@@ -212,6 +235,9 @@ impl ClassStatistics {
                 let f_old = Vector3::from(self.previous_force[i]);
                 let f_c = mass * dv / dt - mass * self.gravity - f_old;
                 s.contact_force += f_c.norm();
+            }
+            if let Some(&f) = contact_force_dem.get(i) {
+                s.contact_force_dem += f;
             }
             s.buoyant_weight +=
                 buoyant_weight(self.particle_density, self.fluid_density, volume, g);
@@ -252,7 +278,7 @@ mod tests {
             let v = [[0.0, 0.0, 0.1]];
             let x = [[0.0, 0.0, 0.5 + 0.1 * dt * f64::from(step)]];
             let p = ParticleView::new(&x, &v, &radii, &cells).unwrap();
-            stats.accumulate(&p, &[f], dt, &mut sums).unwrap();
+            stats.accumulate(&p, &[f], &[], dt, &mut sums).unwrap();
         }
         assert!(stats.contact_defined());
         let fine = sums[0];
@@ -275,11 +301,51 @@ mod tests {
         let (x, v, radii, cells) = ([[0.0; 3]], [[0.0; 3]], [r], [0]);
         let p = ParticleView::new(&x, &v, &radii, &cells).unwrap();
         let mut sums = [ClassSums::default()];
-        stats.accumulate(&p, &[f], 1e-4, &mut sums).unwrap();
+        stats.accumulate(&p, &[f], &[], 1e-4, &mut sums).unwrap();
         assert_eq!(sums[0].contact_force, 0.0, "undefined at the first step");
-        stats.accumulate(&p, &[f], 1e-4, &mut sums).unwrap();
+        stats.accumulate(&p, &[f], &[], 1e-4, &mut sums).unwrap();
         assert!((sums[0].sigma_contact() - 1.0).abs() < 1e-12);
         assert!(sums[0].sigma_fluid().abs() < 1e-12);
+    }
+
+    #[test]
+    fn the_dem_sampled_contact_force_is_summed_per_class_over_the_buoyant_weight() {
+        // Two fine particles (d 2 mm) and one coarse (d 10 mm) whose DEM reports a mean
+        // |f_c| of 1e-4, 3e-4 and 2e-2 N. Buoyant weight of one sphere of diameter d:
+        // (2000 - 1000) kg/m3 * pi d^3 / 6 * 9.81 m/s2.
+        let mut stats = ClassStatistics::new(&[0.002, 0.01], 2000.0, 1000.0, G).unwrap();
+        let x = [
+            [0.0, 0.0, 0.1],
+            [0.0, 0.0, 0.2],
+            [0.0, 0.0, 0.3],
+            [0.0, 0.0, 0.4],
+        ];
+        let v = [[0.0; 3]; 4];
+        // The fourth slot is on another rank (cell -1): its value must not count here.
+        let (radii, cells) = ([0.001, 0.001, 0.005, 0.001], [0, 1, 2, -1]);
+        let p = ParticleView::new(&x, &v, &radii, &cells).unwrap();
+        let fc = [1e-4, 3e-4, 2e-2, 5.0];
+        let mut sums = [ClassSums::default(); 2];
+        stats
+            .accumulate(&p, &[[0.0; 3]; 4], &fc, 5e-4, &mut sums)
+            .unwrap();
+        let weight = |d: f64| 1000.0 * std::f64::consts::PI * d * d * d / 6.0 * 9.81;
+        let fine = (1e-4 + 3e-4) / (2.0 * weight(0.002));
+        let coarse = 2e-2 / weight(0.01);
+        assert!((sums[0].sigma_contact_dem() - fine).abs() < 1e-12 * fine);
+        assert!((sums[1].sigma_contact_dem() - coarse).abs() < 1e-12 * coarse);
+        // The DEM values are there from the first step; the step average is not.
+        assert_eq!(sums[0].contact_force, 0.0);
+        // Without the export the sums stay 0; a short or non-finite export is refused.
+        stats
+            .accumulate(&p, &[[0.0; 3]; 4], &[], 5e-4, &mut sums)
+            .unwrap();
+        assert_eq!(sums[0].contact_force_dem, 0.0);
+        let short = stats.accumulate(&p, &[[0.0; 3]; 4], &fc[..3], 5e-4, &mut sums);
+        assert!(matches!(short, Err(CouplingError::LengthMismatch { .. })));
+        let nan = [1e-4, f64::NAN, 2e-2, 0.0];
+        let bad = stats.accumulate(&p, &[[0.0; 3]; 4], &nan, 5e-4, &mut sums);
+        assert!(matches!(bad, Err(CouplingError::NonFinite { .. })));
     }
 
     #[test]
