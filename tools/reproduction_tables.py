@@ -61,6 +61,8 @@ def load_runs():
 
 
 def window_mean(r, key, t_end=None):
+    if key not in r["diag"]:
+        return None      # a column older runs lack (sigmaColDem)
     t = r["diag"]["time"]
     sel = t >= 2.0 * r["tp"]
     if t_end is not None:
@@ -153,16 +155,18 @@ def u0_table(runs):
 
 def df_table(runs):
     rows = [["paper (Fig 11)", "3500 fine at 5 mm, 56000 at 2 mm", "2.5 at 5 mm, 34.5 at 2 mm", "-", "-", "-",
-             "-", "-"]]
+             "-", "-", "-"]]
     for name in DF_SERIES:
         r = runs[name]
         s = r["summary"]
         rows.append(["%g" % (r["p"]["fine_diameter_m"] * 1e3), s["fill"]["fine"]["count"],
                      fmt(s["sigma_col"]["plateau"]), fmt(window_mean(r, "sigmaCol_all", COMMON_END_S)),
-                     fmt(window_mean(r, "sigmaCol_0", COMMON_END_S)), fmt(window_mean(r, "sigmaPf_0", COMMON_END_S)),
+                     fmt(window_mean(r, "sigmaCol_0", COMMON_END_S)),
+                     fmt(window_mean(r, "sigmaColDem_0", COMMON_END_S)), fmt(window_mean(r, "sigmaPf_0", COMMON_END_S)),
                      fmt(s["sigma_pf_mean"]["fine"]), fmt(s["overtaking"]["t_fine_centroid_ahead_s"])])
     return table(["d_f mm", "fine particles", "plateau sigma_col (all)", "mean sigma_col (all), 2 t_p to 1 s",
-                  "mean sigma_col (fine), 2 t_p to 1 s", "mean sigma_pf (fine), 2 t_p to 1 s",
+                  "mean sigma_col (fine), 2 t_p to 1 s",
+                  "mean sigma_col (fine) with \\|f_c\\| at every DEM step, 2 t_p to 1 s", "mean sigma_pf (fine), 2 t_p to 1 s",
                   "mean sigma_pf (fine), whole run", "fine centroid ahead s"], rows)
 
 

@@ -81,6 +81,8 @@ def fig_forces(plt, runs_pair, path):
         ax.plot(t, sm["sigmaCol_all"], color="C3", lw=1.6, label="$\\sigma_{col}$, all particles")
         ax.plot(t, sm["sigmaCol_0"], color="C3", lw=0.9, ls="--", label="$\\sigma_{col}$, fine")
         ax.plot(t, sm["sigmaCol_1"], color="C3", lw=0.9, ls=":", label="$\\sigma_{col}$, coarse")
+        if "sigmaColDem_all" in sm:
+            ax.plot(t, sm["sigmaColDem_all"], color="C2", lw=1.6, label="$\\sigma_{col}$, all, DEM-step |f$_c$|")
         ax.plot(t, sm["sigmaPf_0"], color="C0", lw=1.4, label="$\\sigma_{pf}$, fine")
         ax.plot(t, sm["sigmaPf_1"], color="C1", lw=1.4, label="$\\sigma_{pf}$, coarse")
         shade_startup(ax)
@@ -132,6 +134,11 @@ def fig_family(plt, runs, key, label_fn, title, ylabel, path):
         if r["diag"]["time"][-1] < 0.99 * t_end:
             label += " (run to %g s only)" % r["diag"]["time"][-1]
         ax.plot(t, y, color="C%d" % i, lw=1.4, label=label)
+        dem = key.replace("sigmaCol_", "sigmaColDem_")
+        if key.startswith("sigmaCol_") and dem in r["smooth"]:
+            # the same measure with |f_c| sampled at every DEM step (newer runs only)
+            ax.plot(t, r["smooth"][dem], color="C%d" % i, lw=1.0, ls="--",
+                    label=label + ", DEM-step |f$_c$|")
         after = t >= pp.IGNORE_TP
         if after.any():
             top = max(top, float(np.percentile(y[after], 99.5)))

@@ -16,8 +16,10 @@ Reads (DIR = the run folder)
     CFD/postProcessing/cfdDemCoupling/**/diagnostics.csv   one row per coupling step, written by the
         solver: time, then per class k = 0 (fine), 1 (coarse), all: n_k, sigmaPf_k (eq 21),
         sigmaCol_k (eq 22), wAxial_k (mean axial particle velocity, m/s), front_k, rear_k (max / min
-        axial position, m). Several start-time folders (a continued run) are merged: a later folder
-        replaces the rows of earlier ones from its first time on.
+        axial position, m), and from solvers whose DEM exports it sigmaColDem_k (eq 22 with |f_c|
+        sampled at every DEM step, liggghts-case/coupling.lmp; absent in older runs). Several
+        start-time folders (a continued run) are merged: a later folder replaces the rows of
+        earlier ones from its first time on; only the columns all folders have are kept.
     CFD/postProcessing/cfdDemCoupling/profiles/<t>.csv     z, solidFractionAxis, solidFractionSection,
         solidFraction_0, solidFraction_1 at the profile times
     CFD/postProcessing/cfdDemCoupling/**/coupling.csv      the solver's coupling log (volumes, counts)
@@ -111,11 +113,11 @@ def read_segmented_csv(cfd, name):
     if not segments:
         return None
     segments.sort(key=lambda s: s[0])
-    header = segments[0][1]
+    # A run continued with a newer solver can gain columns (sigmaColDem): keep the common ones.
+    header = [h for h in segments[0][1] if all(h in seg[1] for seg in segments)]
     merged = np.zeros((0, len(header)))
     for t0, h, data in segments:
-        if h != header:
-            sys.exit("postprocess.py: %s segments have different columns" % name)
+        data = data[:, [h.index(c) for c in header]]
         merged = np.vstack([merged[merged[:, 0] < t0 - 1e-12], data])
     return {h: merged[:, j] for j, h in enumerate(header)}
 
@@ -399,6 +401,15 @@ def analyse(case, out_dir, do_assert=False):
                            for k, c in enumerate(CLASSES)}
     s["sigma_pf_mean"] = {c: float(np.mean(diag["sigmaPf_%d" % k][after])) if after.any() else None
                           for k, c in enumerate(CLASSES)}
+    if "sigmaColDem_all" in diag and after.any():
+        # sigma_col with |f_c| sampled at every DEM step: means as above, and its plateau over the
+        # high period of the step-averaged sigma_col (the same window, for the ratio of the two).
+        dem = {"mean_all": float(np.mean(diag["sigmaColDem_all"][after])),
+               "mean": {c: float(np.mean(diag["sigmaColDem_%d" % k][after])) for k, c in enumerate(CLASSES)}}
+        if hp:
+            window = (t >= hp["t_rise_s"]) & (t <= (t[-1] if hp["t_fall_s"] is None else hp["t_fall_s"]))
+            dem["plateau_in_sigma_col_window"] = float(np.mean(smooth["sigmaColDem_all"][window]))
+        s["sigma_col_dem"] = dem
     if after.any():
         s["sigma_pf_fine_above_coarse_fraction_of_time"] = float(np.mean(
             smooth["sigmaPf_0"][after] > smooth["sigmaPf_1"][after]))
@@ -563,6 +574,9 @@ def plot_run(out_dir, s, diag, smooth, profiles, case, p, groups):
     fig, ax = plt.subplots(figsize=(8, 4.8))
     ax.plot(tau, diag["sigmaCol_all"], color="C3", lw=0.4, alpha=0.3)
     ax.plot(tau, smooth["sigmaCol_all"], color="C3", lw=1.6, label="$\\sigma_{col}$, all particles")
+    if "sigmaColDem_all" in smooth:
+        ax.plot(tau, smooth["sigmaColDem_all"], color="C2", lw=1.6,
+                label="$\\sigma_{col}$, all, |f$_c$| at every DEM step")
     ax.plot(tau, smooth["sigmaPf_0"], color="C0", lw=1.4, label="$\\sigma_{pf}$, fine")
     ax.plot(tau, smooth["sigmaPf_1"], color="C1", lw=1.4, label="$\\sigma_{pf}$, coarse")
     hp = s.get("sigma_col")
