@@ -30,7 +30,7 @@ use coupling_core::voidage::{
 use coupling_core::{MeshView, ParticleView, Result};
 
 use mesh::BoxMesh;
-use packing::{pack, Rng};
+use packing::{lattice_order, pack, Rng};
 use reference::exact_solid_fraction;
 
 /// alphaMin used here: low, so that the unbounded maxima are visible and hardly anything clips.
@@ -46,7 +46,8 @@ struct Settings {
     seed: u64,
     plot: bool,
     packings: Option<PathBuf>,
-    /// Monte Carlo sweeps of the packings (None: 10 with --quick, 30 without).
+    /// Monte Carlo sweeps of the packings at the target, after the compression (None: 10 with
+    /// --quick, 30 without).
     sweeps: Option<usize>,
 }
 
@@ -167,6 +168,8 @@ struct Case {
     seed: u64,
     /// Fraction of the packing's Monte Carlo moves accepted (1 for random positions).
     acceptance: f64,
+    /// Lattice order S of the packing ([`lattice_order`]; NaN for random positions).
+    order: f64,
     ratio: f64,
     mesh: BoxMesh,
     positions: Vec<[f64; 3]>,
@@ -203,7 +206,12 @@ struct Row {
     substeps: usize,
 }
 
-fn build_case(s: &Settings, phi: f64, ratio: f64, seed: u64) -> Case {
+fn build_case(
+    s: &Settings,
+    phi: f64,
+    ratio: f64,
+    seed: u64,
+) -> std::result::Result<Case, packing::PackingError> {
     let h = 1e-3; // 1 mm cells; everything scales with h
     let d = ratio * h;
     let vp = std::f64::consts::PI / 6.0 * d * d * d;
@@ -211,9 +219,10 @@ fn build_case(s: &Settings, phi: f64, ratio: f64, seed: u64) -> Case {
     let n = n_fit.clamp(6, s.max_cells_per_side());
     let l = n as f64 * h;
     let count = (phi * l * l * l / vp).round() as usize;
-    let packing = pack(l, d, count, s.sweeps(), seed);
+    let packing = pack(l, d, count, s.sweeps(), seed)?;
+    let order = lattice_order(&packing);
     eprintln!(
-        "  packing: {count} spheres, Monte Carlo acceptance {:.2}",
+        "  packing: {count} spheres, Monte Carlo acceptance {:.2}, lattice order {order:.2e}",
         packing.acceptance
     );
     let mesh = BoxMesh::new(n, h);
@@ -227,10 +236,11 @@ fn build_case(s: &Settings, phi: f64, ratio: f64, seed: u64) -> Case {
         .iter()
         .map(|&x| mesh.cell_of(x) as i32)
         .collect();
-    Case {
+    Ok(Case {
         phi_target: phi,
         seed,
         acceptance: packing.acceptance,
+        order,
         ratio,
         phi: count as f64 * vp / (l * l * l),
         radii: vec![0.5 * d; count],
@@ -239,7 +249,7 @@ fn build_case(s: &Settings, phi: f64, ratio: f64, seed: u64) -> Case {
         mesh,
         exact,
         interior,
-    }
+    })
 }
 
 fn rms(cells: &[usize], a: impl Fn(usize) -> f64) -> f64 {
@@ -463,6 +473,7 @@ fn timing_case(ratio: f64, seed: u64) -> Case {
         phi_target: 5000.0 * vp / l.powi(3),
         seed,
         acceptance: 1.0,
+        order: f64::NAN,
         ratio,
         phi: 5000.0 * vp / l.powi(3),
         exact: vec![0.0; mesh.n_cells()],
@@ -475,7 +486,7 @@ fn timing_case(ratio: f64, seed: u64) -> Case {
 }
 
 /// Writes a packing as `DIR/packing-phi<phi>-ratio<d/h>.dat`: `#` header lines `# key value`
-/// (phi_target, ratio, phi, cells_per_side, cell_edge, seed, acceptance: the box mesh is cells_per_side^3
+/// (phi_target, ratio, phi, cells_per_side, cell_edge, seed, acceptance, order: the box mesh is cells_per_side^3
 /// cubes of edge cell_edge from the origin), then one particle per line, `x y z radius` in m,
 /// in the shortest text that reads back to the same f64 (so both paths see identical input).
 fn write_packing(dir: &std::path::Path, case: &Case) -> std::io::Result<PathBuf> {
@@ -489,8 +500,15 @@ fn write_packing(dir: &std::path::Path, case: &Case) -> std::io::Result<PathBuf>
         "# voidage accuracy packing (cargo run -p accuracy -- --write-packing): x y z radius (m), \
          one particle per line\n# periodic packing of the cube [0, L]^3, L = cells_per_side x \
          cell_edge\n# phi_target {}\n# ratio {}\n# phi {}\n# cells_per_side {}\n# cell_edge {}\n\
-         # seed {}\n# acceptance {}",
-        case.phi_target, case.ratio, case.phi, case.mesh.n, case.mesh.h, case.seed, case.acceptance
+         # seed {}\n# acceptance {}\n# order {}",
+        case.phi_target,
+        case.ratio,
+        case.phi,
+        case.mesh.n,
+        case.mesh.h,
+        case.seed,
+        case.acceptance,
+        case.order
     );
     for (x, r) in case.positions.iter().zip(&case.radii) {
         let _ = writeln!(text, "{} {} {} {}", x[0], x[1], x[2], r);
@@ -571,10 +589,18 @@ fn run(s: &Settings) -> std::result::Result<(), Box<dyn std::error::Error>> {
     let started = Instant::now();
     let mut rows = Vec::new();
     let mut variant_rows = Vec::new();
+    let mut packings = Vec::new();
     let base = [Model::Centre, Model::Divided, Model::default_diffusion()];
     for (pi, &phi) in PHIS.iter().enumerate() {
         for (ri, &ratio) in RATIOS.iter().enumerate() {
-            let case = build_case(s, phi, ratio, s.seed + (10 * pi + ri) as u64);
+            let case = build_case(s, phi, ratio, s.seed + (10 * pi + ri) as u64)?;
+            packings.push(PackingRow {
+                phi,
+                ratio,
+                particles: case.positions.len(),
+                acceptance: case.acceptance,
+                order: case.order,
+            });
             eprintln!(
                 "phi {phi} d/h {ratio}: {} cells, {} particles (packing phi {:.4}), {:.1} s",
                 case.mesh.n_cells(),
@@ -647,6 +673,7 @@ fn run(s: &Settings) -> std::result::Result<(), Box<dyn std::error::Error>> {
 
     let md = report(
         s,
+        &packings,
         &rows,
         &variant_rows,
         &timing,
@@ -735,7 +762,49 @@ fn find<'a>(rows: &'a [Row], phi: f64, ratio: f64, model: &str) -> Option<&'a Ro
         .find(|r| r.phi == phi && r.ratio == ratio && r.model == model)
 }
 
-fn report(s: &Settings, rows: &[Row], variants: &[Row], timing: &[Row], seconds: f64) -> String {
+/// One packing as reported: solid fraction, d/h, count, Monte Carlo acceptance, lattice order.
+struct PackingRow {
+    phi: f64,
+    ratio: f64,
+    particles: usize,
+    acceptance: f64,
+    order: f64,
+}
+
+fn packings_table(out: &mut String, packings: &[PackingRow]) {
+    out.push_str(
+        "## The packings\n\n*S* is the lattice order (largest |sum_j exp(i k x_j)|^2 / N^2 over \
+         the axis-aligned k = 2 pi m / L, m = 1 ... 60): 1 for a perfect set of lattice planes, \
+         about 5 S(k)/N for a random packing (the largest of 180 values of mean S(k)/N, with \
+         the structure factor S(k) of order 1), so *N S* stays of order 1-20 for a random \
+         packing and grows as N for a crystal. *Acceptance* is the fraction of all Monte Carlo \
+         moves accepted (compression and the final sweeps).\n\n\
+         | solid fraction | d/h | particles | acceptance | S | N S |\n|---|---|---|---|---|---|\n",
+    );
+    for p in packings {
+        let _ = writeln!(
+            out,
+            "| {} | {} | {} | {:.2} | {:.2e} | {:.1} |",
+            p.phi,
+            p.ratio,
+            p.particles,
+            p.acceptance,
+            p.order,
+            p.order * p.particles as f64
+        );
+    }
+    let worst = packings.iter().map(|p| p.order).fold(0.0, f64::max);
+    let _ = writeln!(out, "\nLargest S: {worst:.3}.\n");
+}
+
+fn report(
+    s: &Settings,
+    packings: &[PackingRow],
+    rows: &[Row],
+    variants: &[Row],
+    timing: &[Row],
+    seconds: f64,
+) -> String {
     let mut out = String::new();
     let mut command = String::from("cargo run --release -p accuracy");
     if s.quick || s.sweeps.is_some() {
@@ -756,9 +825,11 @@ fn report(s: &Settings, rows: &[Row], variants: &[Row], timing: &[Row], seconds:
         machine()
     );
     out.push_str(
-        "Random non-overlapping packings of equal spheres (FCC start with random vacancies, \
-         melted by hard-sphere Monte Carlo, periodic cube) on a uniform box mesh of cubic cells of \
-         edge h, zero-flux walls. The reference is the exact sphere-cell overlap (quadrature, at \
+        "Random (amorphous) non-overlapping packings of equal spheres in a periodic cube \
+         (random sequential addition at solid fraction 0.3, compressed to the target by \
+         hard-sphere Monte Carlo with growing spheres, then Monte Carlo sweeps at the target; \
+         lattice order per packing below) on a uniform box mesh of cubic cells of edge h, \
+         zero-flux walls. The reference is the exact sphere-cell overlap (quadrature, at \
          least 16^3 points per sphere, scaled to conserve each sphere's volume exactly). \
          *Filtered exact* is that reference smoothed by the model's own kernel (its Gamma, tau \
          and operator): the part of the difference that is discretisation, not smoothing. RMS \
@@ -840,6 +911,7 @@ fn report(s: &Settings, rows: &[Row], variants: &[Row], timing: &[Row], seconds:
     out.push_str("\n\n");
 
     bandwidth_choice(&mut out, variants);
+    packings_table(&mut out, packings);
     out.push_str("## All packings: centre, divided and the default diffusion\n\n");
     let _ = writeln!(
         out,
