@@ -16,7 +16,7 @@
 5. One pipe case again on 2 ranks (decomposePar, mpirun -np 2 -parallel) against serial.
 6. Writes OUT/voidage-accuracy-openfoam.{md,csv} (default OUT = docs).
 
-About 4 minutes with the --quick packing sizes (at most 20^3 cells); --full uses the Rust tool's
+About 11 minutes on the shared 2-core machine with the --quick packing sizes (at most 20^3 cells); --full uses the Rust tool's
 full-size packings (30^3 cells, 60 000 particles: slower). --reuse keeps WORK and only redoes
 what is missing (the report from finished runs in seconds).
 """
@@ -323,8 +323,8 @@ def main():
     work.mkdir(parents=True, exist_ok=True)
 
     print("Rust tool: packings and its own results ...", flush=True)
-    # 30 Monte Carlo sweeps (the full run's) also for the quick sizes: 10 leave the dense
-    # packings close to their FCC start.
+    # 30 final Monte Carlo sweeps (the full run's) also for the quick sizes: the packings are
+    # then made as in the full run, only smaller.
     rust_args = ["--no-plot", *([] if args.full else ["--quick", "--sweeps", "30"]),
                  "--out", work / "rust", "--write-packing", work / "packings"]
     if not (args.reuse and (work / "rust" / "voidage-accuracy.csv").is_file()):
@@ -525,7 +525,7 @@ def write_report(path, rows, packings, cross, convergence, bandwidths, parallel,
         "Packings (the Rust tool's, `--write-packing`), as solid fraction / d/h: Monte Carlo "
         "acceptance, centres exactly on a face of the uniform mesh, lattice order S (largest "
         "|sum exp(i k x)|^2 / N^2 over axis-aligned k = 2 pi m / L: 1 for perfect lattice "
-        "planes, about 1/N for a liquid-like packing): "
+        "planes, about 5/N for a random packing of N spheres): "
         + "; ".join(f"{phi} / {ratio:g}: {p.get('acceptance', float('nan')):.2f}, {p['faces']}, "
                     f"S {p['order']:.2g}" for (phi, ratio), p in packings.items()) + ".",
         "",
@@ -548,8 +548,7 @@ def write_report(path, rows, packings, cross, convergence, bandwidths, parallel,
         "tool wraps periodically, and those touch no interior cell). Two kinds of tie make the "
         "rest differ, both legitimate: (1) particle centres (or divided's satellite points) "
         "exactly on a cell face, which the Rust box formula puts in the upper cell and the "
-        "OpenFOAM search in either (FCC start sites that the Monte Carlo never moved; in "
-        "these packings: " + ("; ".join(tied) or "none") + "). (2) At d/h = 2 the diffusion's explicit "
+        "OpenFOAM search in either (in these packings: " + ("; ".join(tied) or "none") + "). (2) At d/h = 2 the diffusion's explicit "
         "sub-step count tau/dt_stable = (1.5 d)^2/4 / (0.9 h^2/6) is exactly 15 on cubic "
         "cells; the OpenFOAM geometry (V, |S_f|, |d_PN| a few ulps off) makes it 16 "
         "(`diffusionSteps 15` and `16` give the same field there), and one sub-step more moves "
@@ -640,16 +639,23 @@ def convergence_section(convergence):
 
 def findings(rows, packings, bandwidths):
     out = []
-    dense = [p["order"] for (phi, _), p in packings.items() if phi == 0.5]
-    loose = [p["order"] for (phi, _), p in packings.items() if phi < 0.5]
-    out.append(
-        f"- the solid fraction 0.5 packings are crystals (lattice order S {min(dense):.2f} to "
-        f"{max(dense):.2f}; at most {max(loose):.2f} below 0.5): hard spheres at 0.5 lie in the "
-        "fluid-solid coexistence range, and Monte Carlo from the FCC start does not melt it. "
-        "At 0.5 these numbers (and the Rust tool's) are for jittered FCC crystals, not random "
-        "packings. The PCM start of a lattice aliases against cells of a similar size, "
-        "the likely cause of the graded mesh's peak at d/h 1 below (diffusion's RMS deviation "
-        "from its own filtered reference is twice the box's there)")
+    worst = max(packings.items(), key=lambda kv: kv[1]["order"])
+    (wphi, wratio), wp = worst
+
+    def count(p):
+        return p["phi"] * p["cells_per_side"] ** 3 / (math.pi / 6 * p["ratio"] ** 3)
+
+    ns = max(p["order"] * count(p) for p in packings.values())
+    # A crystal keeps S of order 1 (a set of lattice planes); a random packing about 5/N.
+    if wp["order"] < 0.3:
+        out.append(
+            f"- the packings are amorphous: lattice order S at most {wp['order']:.3f} "
+            f"(solid fraction {wphi}, d/h {wratio:g}, {count(wp):.0f} spheres), N S at most "
+            f"{ns:.0f} (a random packing: about 5; a crystal: N)")
+    else:
+        out.append(
+            f"- NOT all packings are amorphous: lattice order S up to {wp['order']:.2f} "
+            f"(solid fraction {wphi}, d/h {wratio:g}); those numbers are for crystals")
     phi, ratio = BANDWIDTH_CASE
     for mesh, result in bandwidths.items():
         peaks = ", ".join(f"{name[1:]}: {float(r['max_solid']):.3f}" for name, r in result.items())
