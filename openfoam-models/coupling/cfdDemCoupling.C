@@ -75,11 +75,15 @@ namespace
     Foam::List<Foam::Pair<Foam::string>> demVariables
     (
         const Foam::Time& runTime,
-        bool implicitDrag
+        bool implicitDrag,
+        bool diagnostics
     )
     {
         using namespace Foam;
         List<Pair<string>> vars;
+        // The DEM-step contact force (fix contactForceDem of coupling.lmp) costs an atom-style
+        // variable evaluation per particle and DEM step: only runs with diagnostics read it.
+        vars.append(Pair<string>("contactForceDem", diagnostics ? "1" : "0"));
         vars.append
         (
             Pair<string>
@@ -144,7 +148,7 @@ Foam::cfdDemCoupling::cfdDemCoupling
     dem_
     (
         readScript(dict_),
-        demVariables(mesh.time(), implicitDrag()),
+        demVariables(mesh.time(), implicitDrag(), dict_.found("diagnostics")),
         implicitDrag(),
         couplingInterval_
     ),
