@@ -114,16 +114,20 @@ const Foam::volVectorField& Foam::fluidAcceleration::compute
         const fvPatchVectorField& Ub = U.boundaryField()[patchi];
         const fvPatchScalarField& alphab = voidfraction.boundaryField()[patchi];
         const fvsPatchScalarField& phib = phi.boundaryField()[patchi];
-        const vectorField UNeighbour(Ub.coupled() ? Ub.patchNeighbourField() : tmp<vectorField>(Ub));
-        const scalarField alphaNeighbour
+        // A plain patch's own values are referenced, not copied.
+        const tmp<vectorField> UNeighbour
+        (
+            Ub.coupled() ? Ub.patchNeighbourField() : tmp<vectorField>(Ub)
+        );
+        const tmp<scalarField> alphaNeighbour
         (
             alphab.coupled() ? alphab.patchNeighbourField() : tmp<scalarField>(alphab)
         );
         forAll(phib, k)
         {
             boundaryPhi_[i] = phib[k];
-            boundaryAlpha_[i] = alphaNeighbour[k];
-            boundaryU_[i] = UNeighbour[k];
+            boundaryAlpha_[i] = alphaNeighbour()[k];
+            boundaryU_[i] = UNeighbour()[k];
             ++i;
         }
     }

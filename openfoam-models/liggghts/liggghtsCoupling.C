@@ -27,6 +27,58 @@ namespace
     // Fix of liggghts-case/coupling.lmp: per particle, mean |contact force| over the DEM steps
     // of the last coupling step (fix ave/atom 1 N N).
     const char* const contactForceFix = "contactForceDem";
+
+    // Per-atom data of a fix: its vector if nComponents == 1, else its array; null where this
+    // rank holds none (a rank without atoms may have no array).
+    void* fixPerAtom(void* lmp, const char* fixId, int nComponents)
+    {
+        return lammps_extract_fix(lmp, const_cast<char*>(fixId), 1, nComponents == 1 ? 1 : 2, 0, 0);
+    }
+
+    // Whether the fix has per-atom data on any rank (collective).
+    bool fixExists(void* lmp, MPI_Comm comm, const char* fixId, int nComponents)
+    {
+        int here = fixPerAtom(lmp, fixId, nComponents) ? 1 : 0;
+        int anywhere = 0;
+        MPI_Allreduce(&here, &anywhere, 1, MPI_INT, MPI_MAX, comm);
+        return anywhere != 0;
+    }
+
+    // The fix's per-atom values (they migrate with the atoms) into a tag-indexed array of every
+    // rank, zero for a tag no rank holds, summed over the ranks as data_liggghts_to_of does for
+    // x (collective). Separate buffers: MPI_IN_PLACE is an old-style cast.
+    void gatherFixByTag
+    (
+        void* lmp,
+        MPI_Comm comm,
+        const char* fixId,
+        int nComponents,
+        int slots,
+        double* out
+    )
+    {
+        const size_t n = size_t(nComponents)*size_t(slots);
+        std::vector<double> local(n, 0.0);
+        const void* data = fixPerAtom(lmp, fixId, nComponents);
+        const int nlocal =
+            data ? *static_cast<int*>(lammps_extract_global(lmp, const_cast<char*>("nlocal"))) : 0;
+        const int* tag = static_cast<int*>(lammps_extract_atom(lmp, const_cast<char*>("id")));
+        for (int i = 0; i < nlocal; ++i)
+        {
+            const int slot = tag[i] - 1;
+            if (slot < 0 || slot >= slots) continue;
+            for (int k = 0; k < nComponents; ++k)
+            {
+                local[size_t(nComponents)*size_t(slot) + size_t(k)] = nComponents == 1
+                    ? static_cast<const double*>(data)[i]
+                    : static_cast<double* const*>(data)[i][k];
+            }
+        }
+        if (n > 0)
+        {
+            MPI_Allreduce(local.data(), out, int(n), MPI_DOUBLE, MPI_SUM, comm);
+        }
+    }
 }
 
 struct Foam::liggghtsCoupling::implementation
@@ -140,13 +192,8 @@ Foam::liggghtsCoupling::liggghtsCoupling
 
     // fix ave/atom 1 N N closes its windows at multiples of N of the DEM step count; the
     // solver pulls every N steps from here, so the two agree only if this step is a multiple.
-    // A rank without atoms may hold a null per-atom vector: agree over the ranks, since
-    // pullContactForce() is collective.
-    // (Separate buffers: MPI_IN_PLACE is an old-style cast.)
-    int here = lammps_extract_fix(impl_->lmp, contactForceFix, 1, 1, 0, 0) != nullptr;
-    int found = 0;
-    MPI_Allreduce(&here, &found, 1, MPI_INT, MPI_MAX, impl_->comm);
-    impl_->haveContactForce = found != 0;
+    // Agreed over the ranks, since pullContactForce() is collective.
+    impl_->haveContactForce = fixExists(impl_->lmp, impl_->comm, contactForceFix, 1);
     const int64_t step = *static_cast<int64_t*>
     (
         lammps_extract_global(impl_->lmp, "ntimestep")
@@ -282,57 +329,22 @@ bool Foam::liggghtsCoupling::restoreForcesOfRestart()
 }
 
 
-namespace
-{
-    // Per-atom values of a fix (per-atom vector if nComponents == 1, else array) into a
-    // tag-indexed array of every rank (zero for a tag no rank holds). False if no such fix.
-    bool gatherFixByTag
-    (
-        void* lmp,
-        MPI_Comm comm,
-        const char* fixId,
-        int nComponents,
-        int slots,
-        double* out
-    )
-    {
-        void* data =
-            lammps_extract_fix(lmp, const_cast<char*>(fixId), 1, nComponents == 1 ? 1 : 2, 0, 0);
-        // A rank without atoms may hold no array: the fix exists if any rank has one.
-        int found = data ? 1 : 0;
-        int anywhere = 0;
-        MPI_Allreduce(&found, &anywhere, 1, MPI_INT, MPI_MAX, comm);
-        if (!anywhere) return false;
-        const int nlocal =
-            data ? *static_cast<int*>(lammps_extract_global(lmp, const_cast<char*>("nlocal"))) : 0;
-        const int* tag = static_cast<int*>(lammps_extract_atom(lmp, const_cast<char*>("id")));
-        std::fill(out, out + size_t(nComponents)*slots, 0.0);
-        for (int i = 0; i < nlocal; ++i)
-        {
-            const int slot = tag[i] - 1;
-            if (slot < 0 || slot >= slots) continue;
-            for (int k = 0; k < nComponents; ++k)
-            {
-                out[size_t(nComponents)*slot + k] = nComponents == 1
-                    ? static_cast<double*>(data)[i]
-                    : static_cast<double**>(data)[i][k];
-            }
-        }
-        const std::vector<double> local(out, out + size_t(nComponents)*slots);
-        MPI_Allreduce(local.data(), out, nComponents*slots, MPI_DOUBLE, MPI_SUM, comm);
-        return true;
-    }
-}
-
-
 void Foam::liggghtsCoupling::pullPushedArrays()
 {
     const int n = impl_->slots;
     if (n < 1) return;
-    gatherFixByTag(impl_->lmp, impl_->comm, "dragforce", 3, n, impl_->force[0]);
-    if (!impl_->implicitDrag
-     || !gatherFixByTag(impl_->lmp, impl_->comm, "Ksl", 1, n, impl_->ksl[0])
-     || !gatherFixByTag(impl_->lmp, impl_->comm, "uf", 3, n, impl_->uf[0]))
+    void* lmp = impl_->lmp;
+    const MPI_Comm comm = impl_->comm;
+    if (fixExists(lmp, comm, "dragforce", 3))
+    {
+        gatherFixByTag(lmp, comm, "dragforce", 3, n, impl_->force[0]);
+    }
+    if (impl_->implicitDrag && fixExists(lmp, comm, "Ksl", 1) && fixExists(lmp, comm, "uf", 3))
+    {
+        gatherFixByTag(lmp, comm, "Ksl", 1, n, impl_->ksl[0]);
+        gatherFixByTag(lmp, comm, "uf", 3, n, impl_->uf[0]);
+    }
+    else
     {
         std::fill(impl_->ksl[0], impl_->ksl[0] + n, 0.0);
     }
@@ -368,34 +380,11 @@ Foam::label Foam::liggghtsCoupling::pull()
 
 void Foam::liggghtsCoupling::pullContactForce()
 {
-    // The fix's vector is per local atom (it migrates with the atoms): scatter it into the
-    // tag-indexed slots and sum over the ranks, as data_liggghts_to_of does for x.
-    std::vector<double> slotValues(size_t(impl_->slots), 0.0);
-    const double* local = static_cast<const double*>
+    impl_->contactForce.assign(size_t(impl_->slots), 0.0);
+    gatherFixByTag
     (
-        lammps_extract_fix(impl_->lmp, contactForceFix, 1, 1, 0, 0)
+        impl_->lmp, impl_->comm, contactForceFix, 1, impl_->slots, impl_->contactForce.data()
     );
-    const int nLocal = *static_cast<int*>(lammps_extract_global(impl_->lmp, "nlocal"));
-    const int* tags = static_cast<const int*>(lammps_extract_atom(impl_->lmp, "id"));
-    if (local && tags)
-    {
-        for (int i = 0; i < nLocal; ++i)
-        {
-            if (tags[i] >= 1 && tags[i] <= impl_->slots)
-            {
-                slotValues[size_t(tags[i] - 1)] = local[i];
-            }
-        }
-    }
-    impl_->contactForce.assign(slotValues.size(), 0.0);
-    if (!slotValues.empty())
-    {
-        MPI_Allreduce
-        (
-            slotValues.data(), impl_->contactForce.data(), int(slotValues.size()), MPI_DOUBLE,
-            MPI_SUM, impl_->comm
-        );
-    }
 }
 
 
