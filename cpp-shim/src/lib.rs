@@ -42,6 +42,9 @@ pub mod ffi {
         max_solid_fraction: f64,
         /// Particles located on this rank.
         located: usize,
+        /// Explicit diffusion sub-steps taken (summed over the classes of `perClass`; 0 for the
+        /// models that do not diffuse, or when no particle is coarse).
+        substeps: usize,
     }
 
     /// Which fluid fields the enabled force models read, so the C++ side computes only those.

@@ -51,6 +51,7 @@ fn summary(report: VoidageReport) -> VoidageSummary {
         clipped_cells: report.clipped_cells,
         max_solid_fraction: report.max_solid_fraction,
         located: report.located,
+        substeps: 0,
     }
 }
 
@@ -131,13 +132,19 @@ impl Voidage {
                 Voidage::Centre(model) => {
                     model.compute(&particles, &mesh, fluid_fraction, particle_fluid_fraction)?
                 }
-                Voidage::Diffusion(d) => d.model.compute_on(
-                    &particles,
-                    &d.mesh,
-                    &mut SerialHalo,
-                    fluid_fraction,
-                    particle_fluid_fraction,
-                )?,
+                Voidage::Diffusion(d) => {
+                    let report = d.model.compute_on(
+                        &particles,
+                        &d.mesh,
+                        &mut SerialHalo,
+                        fluid_fraction,
+                        particle_fluid_fraction,
+                    )?;
+                    return Ok(VoidageSummary {
+                        substeps: d.model.last_substeps(),
+                        ..summary(report)
+                    });
+                }
                 Voidage::Divided(_) => {
                     return Err(wrong_model("compute (divided: use compute_divided)"))
                 }
@@ -168,7 +175,10 @@ impl Voidage {
                 fluid_fraction,
                 particle_fluid_fraction,
             )?;
-            Ok(summary(report))
+            Ok(VoidageSummary {
+                substeps: d.model.last_substeps(),
+                ..summary(report)
+            })
         })
     }
 

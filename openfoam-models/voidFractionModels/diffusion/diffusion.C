@@ -193,7 +193,8 @@ Foam::voidFractionModels::diffusion::diffusion
     voidFractionModel(mesh),
     halo_(mesh),
     model_(makeDiffusion(couplingDict.subDict("diffusionProps"), mesh, halo_.patches())),
-    smoothExchange_(couplingDict.subDict("diffusionProps").getOrDefault<bool>("smoothExchange", true))
+    smoothExchange_(couplingDict.subDict("diffusionProps").getOrDefault<bool>("smoothExchange", true)),
+    loggedSubsteps_(-1)
 {}
 
 
@@ -214,6 +215,14 @@ Foam::voidageTotals Foam::voidFractionModels::diffusion::compute
         );
     });
     voidfraction.correctBoundaryConditions();
+    // Equal on every rank (the stability limit is reduced over the ranks).
+    const label substeps = label(totals.substeps);
+    if (substeps != loggedSubsteps_)
+    {
+        Info<< "diffusion voidage: " << substeps << " explicit sub-steps per coupling step"
+            << (substeps == 0 ? " (no coarse particle: PCM)" : "") << endl;
+        loggedSubsteps_ = substeps;
+    }
     return totals;
 }
 

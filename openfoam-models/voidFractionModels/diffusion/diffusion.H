@@ -121,6 +121,9 @@ class diffusion
     foamHaloExchange halo_;
     rust::Box<coupling::Voidage> model_;
     const bool smoothExchange_;
+    //- Sub-steps last written to the log (-1: none yet): the count is logged when it changes,
+    //  as it sets the cost of the model.
+    label loggedSubsteps_;
 
 public:
 

@@ -20,6 +20,8 @@ const MAX_BUCKETS_PER_CELL: usize = 64;
 /// order (deterministic sums).
 #[derive(Debug, Clone)]
 pub struct CellCentreIndex {
+    /// The centre of each entry of `cells` (bucket order): a query reads them in sequence
+    /// instead of gathering them by cell index.
     centres: Vec<[f64; 3]>,
     origin: [f64; 3],
     upper: [f64; 3],
@@ -116,6 +118,7 @@ impl CellCentreIndex {
         for (c, x) in cell_centres.iter().enumerate() {
             let b = index.bucket_of(x);
             index.cells[fill[b]] = c;
+            index.centres[fill[b]] = *x;
             fill[b] += 1;
         }
         index
@@ -165,8 +168,11 @@ impl CellCentreIndex {
             for j in lo[1]..=hi[1] {
                 for i in lo[0]..=hi[0] {
                     let b = i + self.dims[0] * (j + self.dims[1] * k);
-                    for &c in &self.cells[self.starts[b]..self.starts[b + 1]] {
-                        let delta = Vector3::from(self.centres[c]) - p;
+                    let bucket = self.starts[b]..self.starts[b + 1];
+                    for (&c, &centre) in
+                        self.cells[bucket.clone()].iter().zip(&self.centres[bucket])
+                    {
+                        let delta = Vector3::from(centre) - p;
                         if scaled {
                             let d2 = (delta / r).norm_squared();
                             if d2 <= 1.0 {

@@ -821,7 +821,7 @@ fn build_gamma(
     loop {
         if top >= 1 {
             match adjacency {
-                Some(adj) => spread(topology, adj, reach, buckets),
+                Some(adj) => spread(adj, reach, buckets, processor.is_empty()),
                 None => relax(topology, reach),
             }
         }
@@ -848,16 +848,70 @@ fn build_gamma(
     }
 }
 
-/// The same fixpoint as [`relax`] by a bucket queue (highest reach first) over the cells'
-/// faces: the cost follows the regions instead of the mesh. `buckets[v]` holds the cells raised
-/// to v (stale entries are skipped); emptied on return.
+/// The same fixpoint as [`relax`], highest reach first over the cells' neighbours. `buckets[v]`
+/// holds the cells raised to v (stale entries are skipped); emptied on return.
+///
+/// Regions that cover much of the mesh (dense coarse particles) are spread by one pass over the
+/// cells per level, in cell order, so that the neighbour rows are read in memory order; sparse
+/// regions by the bucket queue, whose cost follows the regions instead of the mesh but visits
+/// the cells in random order (about 4x the cost per cell). Both give the same reach.
+///
+/// With `stop_when_covered` the spreading ends once every cell has a reach >= 0: only the sign
+/// is used for Gamma, and the values themselves are needed only to continue a region across
+/// processor faces (so decomposed meshes pass `false`).
 fn spread(
-    topology: &MeshTopology,
     adjacency: &CellFaces,
     reach: &mut [i32],
     buckets: &mut [Vec<u32>],
+    stop_when_covered: bool,
 ) {
+    let top = buckets.len().saturating_sub(1);
+    let n_cells = reach.len();
+    let mut uncovered = if stop_when_covered {
+        reach.iter().filter(|&&r| r < 0).count()
+    } else {
+        usize::MAX
+    };
+    fn raise(other: usize, value: i32, reach: &mut [i32], uncovered: &mut usize) {
+        if reach[other] < 0 {
+            *uncovered = uncovered.saturating_sub(1);
+        }
+        reach[other] = value;
+    }
+    // Cells the regions may cover: an octahedron of (4/3) v^3 cells per seed of reach v.
+    let region_estimate = buckets
+        .iter()
+        .enumerate()
+        .map(|(v, b)| b.len() as f64 * (4.0 / 3.0) * (v as f64).powi(3))
+        .sum::<f64>()
+        .min(n_cells as f64);
+    if (top * n_cells) as f64 <= 16.0 * region_estimate {
+        for v in (1..=top).rev() {
+            if uncovered == 0 {
+                break;
+            }
+            let v = v as i32;
+            for c in 0..n_cells {
+                if reach[c] == v {
+                    for &other in adjacency.neighbours_of(c) {
+                        let other = other as usize;
+                        if reach[other] < v - 1 {
+                            raise(other, v - 1, reach, &mut uncovered);
+                        }
+                    }
+                }
+            }
+        }
+        for b in buckets.iter_mut() {
+            b.clear();
+        }
+        return;
+    }
     for v in (1..buckets.len()).rev() {
+        if uncovered == 0 {
+            buckets[v].clear();
+            continue;
+        }
         let mut k = 0;
         while k < buckets[v].len() {
             let c = buckets[v][k] as usize;
@@ -865,15 +919,10 @@ fn spread(
             if reach[c] != v as i32 {
                 continue;
             }
-            for &f in adjacency.of(c) {
-                let f = f as usize;
-                let other = if topology.owner[f] as usize == c {
-                    topology.neighbour[f] as usize
-                } else {
-                    topology.owner[f] as usize
-                };
+            for &other in adjacency.neighbours_of(c) {
+                let other = other as usize;
                 if reach[other] < v as i32 - 1 {
-                    reach[other] = v as i32 - 1;
+                    raise(other, v as i32 - 1, reach, &mut uncovered);
                     if v >= 2 {
                         buckets[v - 1].push(other as u32);
                     }
@@ -949,6 +998,10 @@ mod tests {
         fn view(&self) -> ParticleView<'_> {
             ParticleView::new(&self.pos, &self.pos, &self.radii, &self.cells).unwrap()
         }
+    }
+
+    fn random_cell(rng: &mut SplitMix64, dims: [usize; 3]) -> [usize; 3] {
+        dims.map(|n| rng.below(n as u64) as usize)
     }
 
     fn run(
@@ -1204,6 +1257,49 @@ mod tests {
                     .unwrap();
                 assert_eq!(k1, k2);
                 assert_eq!(u1, u2);
+            }
+        }
+    }
+
+    /// A model called step after step keeps the conductances of its last plan while the mesh
+    /// and Gamma are the same: the result must equal a fresh model's to the bit when Gamma is
+    /// unchanged, changed, and on another mesh of the same size.
+    #[test]
+    fn reused_conductances_equal_fresh_ones() {
+        use crate::voidage::{DiffusionMesh, ProcessorFaces, SerialHalo};
+        let meshes = [
+            BoxMesh::new(20, 16, 12, 0.01),
+            BoxMesh::new(20, 16, 12, 0.013),
+        ];
+        let diffusion_meshes: Vec<DiffusionMesh> = meshes
+            .iter()
+            .map(|m| DiffusionMesh::new(&m.topology(), &ProcessorFaces::default()).unwrap())
+            .collect();
+        let cloud_on = |m: &BoxMesh, seed: u64| {
+            let mut rng = SplitMix64::new(seed);
+            let mut cloud = Cloud::new();
+            for _ in 0..12 {
+                cloud.push(m, random_cell(&mut rng, m.dims), 0.02);
+            }
+            cloud
+        };
+        for form in FORMS {
+            let mut reused = DiffusionVoidage::new(0.05, 1.5, 0.2, 1, form).unwrap();
+            for (mesh, seed) in [(0, 1), (0, 1), (0, 2), (1, 2), (0, 1)] {
+                let cloud = cloud_on(&meshes[mesh], seed);
+                let n = meshes[mesh].volumes.len();
+                let mut fresh = DiffusionVoidage::new(0.05, 1.5, 0.2, 1, form).unwrap();
+                let (mut a1, mut a2) = (vec![0.0; n], vec![0.0; n]);
+                let (mut p1, mut p2) = (vec![0.0; 12], vec![0.0; 12]);
+                let dm = &diffusion_meshes[mesh];
+                reused
+                    .compute_on(&cloud.view(), dm, &mut SerialHalo, &mut a1, &mut p1)
+                    .unwrap();
+                fresh
+                    .compute_on(&cloud.view(), dm, &mut SerialHalo, &mut a2, &mut p2)
+                    .unwrap();
+                assert_eq!(a1, a2, "{form:?}, mesh {mesh}, particles {seed}");
+                assert!(a1.iter().any(|&a| a < 1.0 - 1e-3));
             }
         }
     }

@@ -7,6 +7,8 @@
 //! The crate stays free of MPI: the caller (the OpenFOAM side) implements [`Halo`] with its own
 //! communication (`processorFvPatchField`s and `reduce`).
 
+use std::sync::atomic::{AtomicU64, Ordering};
+
 use crate::error::{check_finite, check_len, CouplingError, Result};
 use crate::mesh::check_positive;
 use crate::voidage::MeshTopology;
@@ -97,40 +99,85 @@ impl ProcessorFaces<'_> {
     }
 }
 
-/// The internal faces of each cell (compressed rows), for searches that stay near the particles.
+/// The internal faces of each cell (compressed rows), with the cell on the other side per entry,
+/// so that the searches that stay near the particles step from cell to cell without a second
+/// lookup through the face's owner and neighbour.
 #[derive(Debug, Clone, Default)]
 pub(crate) struct CellFaces {
+    /// Unique per construction (clones share it: their data is the same), so that results
+    /// derived from a mesh can be recognised as being of that mesh.
+    id: u64,
     start: Vec<u32>,
     faces: Vec<u32>,
+    /// The cell across each entry's face.
+    other: Vec<u32>,
 }
 
 impl CellFaces {
     /// Builds the rows of a validated topology.
     pub(crate) fn new(topology: &MeshTopology) -> Self {
+        static NEXT_ID: AtomicU64 = AtomicU64::new(1);
+        let mut rows = Self {
+            id: NEXT_ID.fetch_add(1, Ordering::Relaxed),
+            ..Self::default()
+        };
+        rows.rebuild(topology);
+        rows
+    }
+
+    /// Identity of the mesh these rows were built from.
+    pub(crate) fn id(&self) -> u64 {
+        self.id
+    }
+
+    /// Rebuilds the rows in place for a validated topology, reusing the memory.
+    fn rebuild(&mut self, topology: &MeshTopology) {
         let n = topology.n_cells();
-        let mut start = vec![0u32; n + 1];
+        let entries = 2 * topology.n_faces();
+        self.start.clear();
+        self.start.resize(n + 1, 0);
         for f in 0..topology.n_faces() {
-            start[topology.owner[f] as usize + 1] += 1;
-            start[topology.neighbour[f] as usize + 1] += 1;
+            self.start[topology.owner[f] as usize + 1] += 1;
+            self.start[topology.neighbour[f] as usize + 1] += 1;
         }
         for c in 0..n {
-            start[c + 1] += start[c];
+            self.start[c + 1] += self.start[c];
         }
-        let mut fill: Vec<u32> = start[..n].to_vec();
-        let mut faces = vec![0u32; start[n] as usize];
+        self.faces.resize(entries, 0);
+        self.other.resize(entries, 0);
+        // Rows in face order, with start[c] as the cursor of row c (it ends at the start of
+        // row c + 1; shifted back below), so that a rebuild allocates nothing.
         for f in 0..topology.n_faces() {
-            for c in [topology.owner[f] as usize, topology.neighbour[f] as usize] {
-                faces[fill[c] as usize] = f as u32;
-                fill[c] += 1;
+            let (o, nb) = (topology.owner[f] as usize, topology.neighbour[f] as usize);
+            for (c, other) in [(o, nb), (nb, o)] {
+                let k = self.start[c] as usize;
+                self.start[c] += 1;
+                self.faces[k] = f as u32;
+                self.other[k] = other as u32;
             }
         }
-        Self { start, faces }
+        for c in (1..=n).rev() {
+            self.start[c] = self.start[c - 1];
+        }
+        self.start[0] = 0;
+    }
+
+    /// Entries of cell `c`.
+    #[inline]
+    fn range(&self, c: usize) -> std::ops::Range<usize> {
+        self.start[c] as usize..self.start[c + 1] as usize
     }
 
     /// Internal faces of cell `c`.
     #[inline]
     pub(crate) fn of(&self, c: usize) -> &[u32] {
-        &self.faces[self.start[c] as usize..self.start[c + 1] as usize]
+        &self.faces[self.range(c)]
+    }
+
+    /// Cells across the faces of cell `c`.
+    #[inline]
+    pub(crate) fn neighbours_of(&self, c: usize) -> &[u32] {
+        &self.other[self.range(c)]
     }
 }
 

@@ -183,6 +183,24 @@ pub struct DiffusionScratch {
     active_cells: Vec<u32>,
     /// Internal faces with a cell within reach, sorted.
     active_faces: Vec<u32>,
+    /// What the conductances, the diagonal and the local stability limit above were made from,
+    /// so that a plan on the same mesh with the same Gamma (the common case from one coupling
+    /// step to the next) reuses them.
+    conductances_of: Option<ConductanceKey>,
+    /// Gamma of the cells and across the processor faces of `conductances_of`.
+    conductance_gamma: Vec<f64>,
+    conductance_processor_gamma: Vec<f64>,
+    /// Pseudo-time step that `step_over_volume` was made for, m^2 (0: none).
+    step_over_volume_of: f64,
+}
+
+/// Identity of the conductances held by a [`DiffusionScratch`].
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct ConductanceKey {
+    mesh: u64,
+    paper: bool,
+    /// Local stability limit min_c 0.9 V_c / D_c, m^2 (before the reduction over the ranks).
+    local_dtau_max: f64,
 }
 
 impl DiffusionScratch {
@@ -353,7 +371,6 @@ pub(crate) fn plan_diffusion(
     }
     scratch.size_for(n_cells, n_faces, n_processor);
     let paper = form == DiffusionForm::Paper;
-    let harmonic = |a: f64, b: f64| 2.0 * a * b / (a + b);
 
     // Gamma on the other side of the processor faces.
     for (l, &c) in scratch.processor_local.iter_mut().zip(processor.cells) {
@@ -361,8 +378,90 @@ pub(crate) fn plan_diffusion(
     }
     halo.exchange(&scratch.processor_local, &mut scratch.processor_gamma);
 
-    // Face conductances and the per-cell diagonal of the explicit update.
+    // Only a mesh owned by a `DiffusionMesh` has an identity (its slices cannot change).
+    let mesh = adjacency.map(CellFaces::id);
+    let reusable = scratch.conductances_of.filter(|key| {
+        Some(key.mesh) == mesh
+            && key.paper == paper
+            && scratch.conductance_gamma == gamma
+            && scratch.conductance_processor_gamma == scratch.processor_gamma
+    });
+    let local_dtau_max = match reusable {
+        Some(key) => key.local_dtau_max,
+        None => {
+            let local_dtau_max = conductances(topology, processor, gamma, paper, scratch);
+            scratch.conductances_of = mesh.map(|mesh| ConductanceKey {
+                mesh,
+                paper,
+                local_dtau_max,
+            });
+            if mesh.is_some() {
+                scratch.conductance_gamma.clear();
+                scratch.conductance_gamma.extend_from_slice(gamma);
+                scratch.conductance_processor_gamma.clear();
+                let DiffusionScratch {
+                    conductance_processor_gamma,
+                    processor_gamma,
+                    ..
+                } = scratch;
+                conductance_processor_gamma.extend_from_slice(processor_gamma);
+            }
+            scratch.step_over_volume_of = 0.0;
+            local_dtau_max
+        }
+    };
+    let dtau_max = halo.reduce_min(local_dtau_max);
+    if !dtau_max.is_finite() {
+        return Ok(idle); // no face with a non-zero coefficient on any rank
+    }
+    let needed = (tau / dtau_max).ceil();
+    if needed > MAX_SUBSTEPS as f64 {
+        return Err(CouplingError::TooManySubsteps {
+            needed: needed.min(usize::MAX as f64) as usize,
+            limit: MAX_SUBSTEPS,
+        });
+    }
+    let steps = min_steps.max(needed as usize);
+    if steps > MAX_SUBSTEPS {
+        return Err(CouplingError::TooManySubsteps {
+            needed: steps,
+            limit: MAX_SUBSTEPS,
+        });
+    }
+    let dtau = tau / steps as f64;
+    if scratch.step_over_volume_of.to_bits() != dtau.to_bits() {
+        for (s, &v) in scratch
+            .step_over_volume
+            .iter_mut()
+            .zip(topology.cell_volumes)
+        {
+            *s = dtau / v;
+        }
+        scratch.step_over_volume_of = dtau;
+    }
+
+    let local = adjacency
+        .is_some_and(|adj| reach_of_support(adj, topology, processor, support, steps, scratch));
+    Ok(DiffusionPlan {
+        steps,
+        local,
+        paper,
+    })
+}
+
+/// Face and processor-face conductances and the per-cell diagonal of the explicit update into
+/// `scratch`; returns this rank's stability limit min_c 0.9 V_c / D_c (m^2, +inf without faces).
+fn conductances(
+    topology: &MeshTopology,
+    processor: &ProcessorFaces,
+    gamma: &[f64],
+    paper: bool,
+    scratch: &mut DiffusionScratch,
+) -> f64 {
+    let harmonic = |a: f64, b: f64| 2.0 * a * b / (a + b);
+    let (n_faces, n_processor) = (topology.n_faces(), processor.len());
     scratch.diagonal.fill(0.0);
+
     for f in 0..n_faces {
         let (p, n) = topology.cells_of(f);
         let c = topology.face_coefficient[f];
@@ -396,40 +495,7 @@ pub(crate) fn plan_diffusion(
             dtau_max = dtau_max.min(STABILITY_SAFETY * v / d);
         }
     }
-    let dtau_max = halo.reduce_min(dtau_max);
-    if !dtau_max.is_finite() {
-        return Ok(idle); // no face with a non-zero coefficient on any rank
-    }
-    let needed = (tau / dtau_max).ceil();
-    if needed > MAX_SUBSTEPS as f64 {
-        return Err(CouplingError::TooManySubsteps {
-            needed: needed.min(usize::MAX as f64) as usize,
-            limit: MAX_SUBSTEPS,
-        });
-    }
-    let steps = min_steps.max(needed as usize);
-    if steps > MAX_SUBSTEPS {
-        return Err(CouplingError::TooManySubsteps {
-            needed: steps,
-            limit: MAX_SUBSTEPS,
-        });
-    }
-    let dtau = tau / steps as f64;
-    for (s, &v) in scratch
-        .step_over_volume
-        .iter_mut()
-        .zip(topology.cell_volumes)
-    {
-        *s = dtau / v;
-    }
-
-    let local = adjacency
-        .is_some_and(|adj| reach_of_support(adj, topology, processor, support, steps, scratch));
-    Ok(DiffusionPlan {
-        steps,
-        local,
-        paper,
-    })
+    dtau_max
 }
 
 /// The sub-steps of a [`DiffusionPlan`] on `field`, whose non-zero cells must lie within the
@@ -481,20 +547,13 @@ pub(crate) fn run_diffusion(
         }
         let source: &[f64] = if paper { weighted } else { field };
         if local {
-            for &f in active_faces.iter() {
-                let (p, n, k) = faces[f as usize];
-                let (p, n) = (p as usize, n as usize);
-                let flux = k * (source[n] - source[p]);
-                rate[p] += flux;
-                rate[n] -= flux;
-            }
+            add_face_fluxes(
+                active_faces.iter().map(|&f| faces[f as usize]),
+                source,
+                rate,
+            );
         } else {
-            for &(p, n, k) in faces.iter() {
-                let (p, n) = (p as usize, n as usize);
-                let flux = k * (source[n] - source[p]);
-                rate[p] += flux;
-                rate[n] -= flux;
-            }
+            add_face_fluxes(faces.iter().copied(), source, rate);
         }
         for (l, &c) in processor_local.iter_mut().zip(processor.cells) {
             *l = field[c as usize];
@@ -528,6 +587,31 @@ pub(crate) fn run_diffusion(
         }
     }
     steps
+}
+
+/// rate_P += F, rate_N -= F with F = k (s_N - s_P) for every face (owner P, neighbour N, k).
+/// The owner's share is summed in a register while consecutive faces have the same owner (the
+/// faces of a mesh are ordered by owner), which breaks the store-to-load chain on rate_P.
+#[inline]
+fn add_face_fluxes(faces: impl Iterator<Item = (u32, u32, f64)>, source: &[f64], rate: &mut [f64]) {
+    let mut owner = usize::MAX;
+    let mut owner_sum = 0.0;
+    for (p, n, k) in faces {
+        let (p, n) = (p as usize, n as usize);
+        if p != owner {
+            if owner != usize::MAX {
+                rate[owner] += owner_sum;
+            }
+            owner = p;
+            owner_sum = 0.0;
+        }
+        let flux = k * (source[n] - source[p]);
+        owner_sum += flux;
+        rate[n] -= flux;
+    }
+    if owner != usize::MAX {
+        rate[owner] += owner_sum;
+    }
 }
 
 /// Marks the cells within `steps` face layers of the non-zero cells and of the processor-face
@@ -581,13 +665,8 @@ fn reach_of_support(
         if d >= steps {
             continue;
         }
-        for &f in adjacency.of(c) {
-            let f = f as usize;
-            let other = if topology.owner[f] as usize == c {
-                topology.neighbour[f] as usize
-            } else {
-                topology.owner[f] as usize
-            };
+        for &other in adjacency.neighbours_of(c) {
+            let other = other as usize;
             if depth[other] == u32::MAX {
                 depth[other] = d + 1;
                 active_cells.push(other as u32);
