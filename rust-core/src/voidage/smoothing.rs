@@ -590,27 +590,15 @@ pub(crate) fn run_diffusion(
 }
 
 /// rate_P += F, rate_N -= F with F = k (s_N - s_P) for every face (owner P, neighbour N, k).
-/// The owner's share is summed in a register while consecutive faces have the same owner (the
-/// faces of a mesh are ordered by owner), which breaks the store-to-load chain on rate_P.
+/// (Summing the owner's share in a register while the owner repeats was 5 % faster on a box
+/// mesh but 20 % slower on the O-grid pipe, whose irregular runs defeat the branch predictor.)
 #[inline]
 fn add_face_fluxes(faces: impl Iterator<Item = (u32, u32, f64)>, source: &[f64], rate: &mut [f64]) {
-    let mut owner = usize::MAX;
-    let mut owner_sum = 0.0;
     for (p, n, k) in faces {
         let (p, n) = (p as usize, n as usize);
-        if p != owner {
-            if owner != usize::MAX {
-                rate[owner] += owner_sum;
-            }
-            owner = p;
-            owner_sum = 0.0;
-        }
         let flux = k * (source[n] - source[p]);
-        owner_sum += flux;
+        rate[p] += flux;
         rate[n] -= flux;
-    }
-    if owner != usize::MAX {
-        rate[owner] += owner_sum;
     }
 }
 
