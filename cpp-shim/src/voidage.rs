@@ -19,6 +19,16 @@ pub struct Diffusion {
     mesh: DiffusionMesh,
 }
 
+impl Diffusion {
+    /// The step's summary with the sub-steps the diffusion took.
+    fn summary(&self, report: VoidageReport) -> VoidageSummary {
+        VoidageSummary {
+            substeps: self.model.last_substeps(),
+            ..summary(report)
+        }
+    }
+}
+
 /// The voidage model selected in `couplingProperties`.
 pub enum Voidage {
     Centre(CentreVoidage),
@@ -140,10 +150,7 @@ impl Voidage {
                         fluid_fraction,
                         particle_fluid_fraction,
                     )?;
-                    return Ok(VoidageSummary {
-                        substeps: d.model.last_substeps(),
-                        ..summary(report)
-                    });
+                    return Ok(d.summary(report));
                 }
                 Voidage::Divided(_) => {
                     return Err(wrong_model("compute (divided: use compute_divided)"))
@@ -175,10 +182,7 @@ impl Voidage {
                 fluid_fraction,
                 particle_fluid_fraction,
             )?;
-            Ok(VoidageSummary {
-                substeps: d.model.last_substeps(),
-                ..summary(report)
-            })
+            Ok(d.summary(report))
         })
     }
 

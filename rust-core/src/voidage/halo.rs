@@ -117,49 +117,37 @@ impl CellFaces {
     /// Builds the rows of a validated topology.
     pub(crate) fn new(topology: &MeshTopology) -> Self {
         static NEXT_ID: AtomicU64 = AtomicU64::new(1);
-        let mut rows = Self {
+        let n = topology.n_cells();
+        let mut start = vec![0u32; n + 1];
+        for f in 0..topology.n_faces() {
+            start[topology.owner[f] as usize + 1] += 1;
+            start[topology.neighbour[f] as usize + 1] += 1;
+        }
+        for c in 0..n {
+            start[c + 1] += start[c];
+        }
+        let mut fill: Vec<u32> = start[..n].to_vec();
+        let mut faces = vec![0u32; start[n] as usize];
+        let mut other = vec![0u32; start[n] as usize];
+        for f in 0..topology.n_faces() {
+            let (o, nb) = (topology.owner[f] as usize, topology.neighbour[f] as usize);
+            for (c, across) in [(o, nb), (nb, o)] {
+                faces[fill[c] as usize] = f as u32;
+                other[fill[c] as usize] = across as u32;
+                fill[c] += 1;
+            }
+        }
+        Self {
             id: NEXT_ID.fetch_add(1, Ordering::Relaxed),
-            ..Self::default()
-        };
-        rows.rebuild(topology);
-        rows
+            start,
+            faces,
+            other,
+        }
     }
 
     /// Identity of the mesh these rows were built from.
     pub(crate) fn id(&self) -> u64 {
         self.id
-    }
-
-    /// Rebuilds the rows in place for a validated topology, reusing the memory.
-    fn rebuild(&mut self, topology: &MeshTopology) {
-        let n = topology.n_cells();
-        let entries = 2 * topology.n_faces();
-        self.start.clear();
-        self.start.resize(n + 1, 0);
-        for f in 0..topology.n_faces() {
-            self.start[topology.owner[f] as usize + 1] += 1;
-            self.start[topology.neighbour[f] as usize + 1] += 1;
-        }
-        for c in 0..n {
-            self.start[c + 1] += self.start[c];
-        }
-        self.faces.resize(entries, 0);
-        self.other.resize(entries, 0);
-        // Rows in face order, with start[c] as the cursor of row c (it ends at the start of
-        // row c + 1; shifted back below), so that a rebuild allocates nothing.
-        for f in 0..topology.n_faces() {
-            let (o, nb) = (topology.owner[f] as usize, topology.neighbour[f] as usize);
-            for (c, other) in [(o, nb), (nb, o)] {
-                let k = self.start[c] as usize;
-                self.start[c] += 1;
-                self.faces[k] = f as u32;
-                self.other[k] = other as u32;
-            }
-        }
-        for c in (1..=n).rev() {
-            self.start[c] = self.start[c - 1];
-        }
-        self.start[0] = 0;
     }
 
     /// Entries of cell `c`.

@@ -398,13 +398,9 @@ pub(crate) fn plan_diffusion(
             if mesh.is_some() {
                 scratch.conductance_gamma.clear();
                 scratch.conductance_gamma.extend_from_slice(gamma);
-                scratch.conductance_processor_gamma.clear();
-                let DiffusionScratch {
-                    conductance_processor_gamma,
-                    processor_gamma,
-                    ..
-                } = scratch;
-                conductance_processor_gamma.extend_from_slice(processor_gamma);
+                scratch
+                    .conductance_processor_gamma
+                    .clone_from(&scratch.processor_gamma);
             }
             scratch.step_over_volume_of = 0.0;
             local_dtau_max
