@@ -305,7 +305,7 @@ centreProps
 diffusionProps
 {
     alphaMin           0.3;
-    bandwidth          2;              // kernel bandwidth b / d
+    bandwidth          1.5;            // kernel bandwidth b / d (the default)
     sizeRatioThreshold 0.2;            // d / dx below this: (almost) no diffusion (PCM)
     diffusionSteps     1;              // minimum sub-steps: the stability limit decides
     form               conservative;

@@ -13,6 +13,27 @@ pub const EXACT_HIT_FRACTION: f64 = 1e-12;
 /// Largest number of buckets per cell a [`CellCentreIndex`] may allocate.
 const MAX_BUCKETS_PER_CELL: usize = 64;
 
+/// Fraction of a host neighbourhood's exact radii (nearest other centre, bucket edge) a query
+/// may use without the bucket scan; the 0.1 % left over absorbs the round-off of the distances
+/// (see [`CellCentreIndex::for_each_inside_from`]).
+const NEIGHBOURHOOD_SAFETY: f64 = 0.999;
+
+/// Most centres one neighbourhood may examine when the index is built; a cell in a denser
+/// cluster gets none (the bucket scan then serves its queries), which keeps building the index
+/// O(n_cells) on strongly graded meshes.
+const NEIGHBOURHOOD_SCAN_LIMIT: usize = 512;
+
+/// The clearance of a cell whose neighbourhood is not listed (its queries scan the buckets).
+const NOT_LISTED: f64 = -1.0;
+
+/// A host cell's centre (m) and clearance (m, [`NOT_LISTED`] if none), as a query reads them.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub(crate) struct HostEntry {
+    cell: usize,
+    centre: [f64; 3],
+    clearance: f64,
+}
+
 /// Uniform-grid bucket index of the cell centres, built once per mesh.
 ///
 /// The bounding box of the centres is cut into cubic buckets of edge `bucket_size` (m); each
@@ -29,6 +50,17 @@ pub struct CellCentreIndex {
     dims: [usize; 3],
     starts: Vec<usize>,
     cells: Vec<usize>,
+    /// Per cell (cell order), for the queries from a host cell: its centre (m) and its
+    /// clearance, a lower bound on the distance to every other centre (m; [`NOT_LISTED`] if
+    /// the cell's neighbourhood is not listed).
+    hosts: Vec<[f64; 4]>,
+    /// Every centre within `reach` (m) of a listed cell's centre is in its `near` entries.
+    reach: f64,
+    /// Per cell plus one, the start of its entries in `near`.
+    near_starts: Vec<usize>,
+    /// Per cell, the positions in `cells` / `centres` of every centre within `reach` of its
+    /// centre, itself included, ascending (the order of the bucket scan).
+    near: Vec<u32>,
 }
 
 impl CellCentreIndex {
@@ -106,6 +138,10 @@ impl CellCentreIndex {
             dims,
             starts: vec![0; dims[0] * dims[1] * dims[2] + 1],
             cells: vec![0; cell_centres.len()],
+            hosts: Vec::new(),
+            reach: NEIGHBOURHOOD_SAFETY * h,
+            near_starts: Vec::new(),
+            near: Vec::new(),
         };
         for x in cell_centres {
             let b = index.bucket_of(x);
@@ -121,6 +157,7 @@ impl CellCentreIndex {
             index.centres[fill[b]] = *x;
             fill[b] += 1;
         }
+        (index.hosts, index.near_starts, index.near) = neighbourhoods(&index, cell_centres);
         index
     }
 
@@ -144,9 +181,67 @@ impl CellCentreIndex {
     }
 
     fn axis_bucket(&self, axis: usize, x: f64) -> usize {
-        let t = ((x - self.origin[axis]) / self.bucket_size).floor();
-        let max = (self.dims[axis] - 1) as f64;
-        t.clamp(0.0, max) as usize
+        // `as` truncates towards zero and saturates (NaN to 0): clamped to the grid this equals
+        // floor-then-clamp for every input, without a call to libm's floor in the query.
+        let t = ((x - self.origin[axis]) / self.bucket_size) as usize;
+        t.min(self.dims[axis] - 1)
+    }
+
+    /// The host-cell entry of a query (see [`CellCentreIndex::for_each_inside_from`]); `None`
+    /// for a cell outside the index (`-1`: not on this rank). A caller with many particles
+    /// gathers these first, in one loop whose loads do not wait for each other: right after
+    /// the fluid solve they mostly miss the cache.
+    pub(crate) fn host_entry(&self, cell: i32) -> Option<HostEntry> {
+        let cell = usize::try_from(cell).ok()?;
+        let &[x, y, z, clearance] = self.hosts.get(cell)?;
+        Some(HostEntry {
+            cell,
+            centre: [x, y, z],
+            clearance,
+        })
+    }
+
+    /// As [`CellCentreIndex::for_each_inside`], with the entry of a cell `host` (any cell of
+    /// the index, the particle's host cell in practice) that may save the bucket scan. A centre
+    /// inside the sphere is within |x - x_host| + r of the host centre, so:
+    /// - below the host's clearance (every other centre is farther) only the host centre can
+    ///   lie inside;
+    /// - below the index's reach, only the centres listed for the host can, visited in the
+    ///   scan's order.
+    ///
+    /// Each candidate is tested with the same arithmetic as in the scan: same visits, same
+    /// order, same distances to the bit. `None`, or a sphere too large, scans the buckets.
+    pub(crate) fn for_each_inside_from(
+        &self,
+        host: Option<HostEntry>,
+        x: [f64; 3],
+        r: f64,
+        mut visit: impl FnMut(usize, f64),
+    ) {
+        let r2 = r * r;
+        if let (Some(host), true) = (host, r2.is_normal()) {
+            let p = Vector3::from(x);
+            let d2 = (Vector3::from(host.centre) - p).norm_squared();
+            let d = d2.sqrt();
+            if d + r < host.clearance {
+                if d2 <= r2 {
+                    visit(host.cell, d);
+                }
+                return;
+            }
+            if d + r < self.reach && host.clearance != NOT_LISTED {
+                let listed = self.near_starts[host.cell]..self.near_starts[host.cell + 1];
+                for &k in &self.near[listed] {
+                    let k = k as usize;
+                    let d2 = (Vector3::from(self.centres[k]) - p).norm_squared();
+                    if d2 <= r2 {
+                        visit(self.cells[k], d2.sqrt());
+                    }
+                }
+                return;
+            }
+        }
+        self.for_each_inside(x, r, visit);
     }
 
     fn bucket_of(&self, x: &[f64; 3]) -> usize {
@@ -189,6 +284,68 @@ impl CellCentreIndex {
             }
         }
     }
+}
+
+/// The host neighbourhoods of [`CellCentreIndex`]: per cell its centre and clearance, and the
+/// lists. For cell c with centre x_c in bucket B, the 3x3x3 buckets around B hold every centre
+/// within the bucket edge h of x_c (x_c lies in B, so a centre two buckets away is farther than
+/// h along one axis). From them: the clearance, 0.999 min(nearest other centre, h), and the
+/// list of the centres within h (the index's reach is 0.999 h), in the bucket scan's order.
+/// Not listed: a cell with more than [`NEIGHBOURHOOD_SCAN_LIMIT`] centres around, and every
+/// cell where h is below 1e-9 of the coordinates' magnitude (their round-off would then be
+/// comparable to the margin).
+fn neighbourhoods(
+    index: &CellCentreIndex,
+    cell_centres: &[[f64; 3]],
+) -> (Vec<[f64; 4]>, Vec<usize>, Vec<u32>) {
+    let h = index.bucket_size;
+    let magnitude = cell_centres
+        .iter()
+        .flat_map(|x| x.iter().map(|v| v.abs()))
+        .fold(0.0, f64::max);
+    // Positions are stored as u32 (the mesh's cells are u32 indices).
+    let usable = h.is_finite() && h > 1e-9 * magnitude && u32::try_from(index.n_cells()).is_ok();
+    let mut hosts = Vec::with_capacity(cell_centres.len());
+    let mut near_starts = Vec::with_capacity(cell_centres.len() + 1);
+    let mut near: Vec<u32> = Vec::new();
+    for (c, &x) in cell_centres.iter().enumerate() {
+        let start = near.len();
+        near_starts.push(start);
+        let own = [0, 1, 2].map(|a| index.axis_bucket(a, x[a]));
+        let lo = own.map(|b| b.saturating_sub(1));
+        let hi = [0, 1, 2].map(|a| (own[a] + 1).min(index.dims[a] - 1));
+        let p = Vector3::from(x);
+        let (mut nearest, mut examined, mut complete) = (h, 0, usable);
+        'rows: for k in lo[2]..=hi[2] {
+            for j in lo[1]..=hi[1] {
+                let row = index.dims[0] * (j + index.dims[1] * k);
+                let bucket = index.starts[row + lo[0]]..index.starts[row + hi[0] + 1];
+                examined += bucket.len();
+                if !complete || examined > NEIGHBOURHOOD_SCAN_LIMIT {
+                    near.truncate(start);
+                    complete = false;
+                    break 'rows;
+                }
+                for position in bucket {
+                    let d = (Vector3::from(index.centres[position]) - p).norm();
+                    if d <= h {
+                        near.push(position as u32); // fits: checked by `usable`
+                        if index.cells[position] != c {
+                            nearest = nearest.min(d);
+                        }
+                    }
+                }
+            }
+        }
+        let clearance = if complete {
+            NEIGHBOURHOOD_SAFETY * nearest
+        } else {
+            NOT_LISTED
+        };
+        hosts.push([x[0], x[1], x[2], clearance]);
+    }
+    near_starts.push(near.len());
+    (hosts, near_starts, near)
 }
 
 fn bounds(centres: &[[f64; 3]]) -> ([f64; 3], [f64; 3]) {
@@ -355,7 +512,7 @@ impl SizeWeighted {
             if r <= 0.0 || !index.ball_reaches(x, r) {
                 continue;
             }
-            index.for_each_inside(x, r, |c, d| {
+            index.for_each_inside_from(index.host_entry(particles.cells[i]), x, r, |c, d| {
                 let u = field[c];
                 if d <= EXACT_HIT_FRACTION * r {
                     out[4] += 1.0;
@@ -456,7 +613,8 @@ where
     let mut exact = None;
     let mut sum_w = 0.0;
     let mut sum_wu = zero;
-    index.for_each_inside(particles.positions[i], r, |c, d| {
+    let entry = index.host_entry(particles.cells[i]);
+    index.for_each_inside_from(entry, particles.positions[i], r, |c, d| {
         if d <= EXACT_HIT_FRACTION * r {
             exact.get_or_insert(c);
         } else {
@@ -530,6 +688,113 @@ mod tests {
             }
         }
         assert!(nonempty > 100);
+    }
+
+    /// The host-cell shortcut must visit exactly what the bucket scan visits (cells, order and
+    /// distances to the bit), on a graded, jittered mesh and for spheres right at the clearance.
+    #[test]
+    fn host_shortcut_visits_exactly_what_the_scan_visits() {
+        let mut rng = SplitMix64::new(7);
+        let mut centres = Vec::new();
+        // Graded spacing along x (0.5 mm to 4 mm) with jitter: the clearances vary cell to cell.
+        let mut x0 = 0.0;
+        for i in 0..24 {
+            let dx = 0.0005 * (1.0 + 0.3 * f64::from(i));
+            for j in 0..10 {
+                for k in 0..6 {
+                    centres.push([
+                        x0 + rng.range(-0.2, 0.2) * dx,
+                        0.002 * f64::from(j) + rng.range(-0.0003, 0.0003),
+                        0.003 * f64::from(k) + rng.range(-0.0004, 0.0004),
+                    ]);
+                }
+            }
+            x0 += dx;
+        }
+        centres.push(centres[17]); // two cells on one centre: clearance 0, always the scan
+        let index = CellCentreIndex::new(&centres).unwrap();
+        assert_eq!(index.hosts[17][3], 0.0);
+        let visits = |host: Option<usize>, x: [f64; 3], r: f64| {
+            let mut out = Vec::new();
+            let entry = host.and_then(|c| index.host_entry(i32::try_from(c).ok()?));
+            index.for_each_inside_from(entry, x, r, |c, d| out.push((c, d.to_bits())));
+            out
+        };
+        let (mut shortcut, mut hit, mut listed, mut several) = (0, 0, 0, 0);
+        for n in 0..20_000 {
+            let host = rng.next_u64() as usize % centres.len();
+            let [cx, cy, cz, clearance] = index.hosts[host];
+            let reach = if clearance == NOT_LISTED {
+                0.0
+            } else {
+                index.reach
+            };
+            // Offsets and radii around the clearance, so both sides of the test are taken.
+            let scale = if clearance > 0.0 { clearance } else { 0.001 };
+            let offset = rng.range(0.0, 1.2) * scale;
+            let dir = [
+                rng.range(-1.0, 1.0),
+                rng.range(-1.0, 1.0),
+                rng.range(-1.0, 1.0),
+            ];
+            let len = (dir[0] * dir[0] + dir[1] * dir[1] + dir[2] * dir[2])
+                .sqrt()
+                .max(1e-12);
+            let x = [
+                cx + offset * dir[0] / len,
+                cy + offset * dir[1] / len,
+                cz + offset * dir[2] / len,
+            ];
+            let r = if n % 2 == 0 {
+                rng.range(0.0, 1.0) * (scale - offset).abs() + 1e-7
+            } else {
+                rng.range(0.0, 3.0) * scale + 1e-7
+            };
+            let scan = visits(None, x, r);
+            assert_eq!(visits(Some(host), x, r), scan, "host {host} x {x:?} r {r}");
+            if clearance > 0.0 && offset + r < 0.999 * clearance {
+                shortcut += 1;
+                hit += usize::from(!scan.is_empty());
+            } else if offset + r < 0.999 * reach && offset + r > clearance {
+                listed += 1;
+                several += usize::from(scan.len() > 1);
+            }
+        }
+        // Both branches of the clearance shortcut (host centre inside or not) and the listed
+        // neighbourhood with several centres inside are exercised.
+        assert!(
+            shortcut > 4000 && hit > 1000 && shortcut - hit > 1000,
+            "{shortcut} {hit}"
+        );
+        assert!(listed > 1000 && several > 300, "{listed} {several}");
+    }
+
+    /// A dense cluster (a wall layer of a strongly graded mesh) gets no clearance, so building
+    /// the index stays linear in the cells; its neighbours far from it keep theirs.
+    #[test]
+    fn clustered_centres_get_no_clearance() {
+        let mut centres: Vec<[f64; 3]> = (0..1000)
+            .map(|i| {
+                [
+                    1e-6 * f64::from(i % 10),
+                    1e-6 * f64::from(i / 10 % 10),
+                    1e-6 * f64::from(i / 100),
+                ]
+            })
+            .collect();
+        let lone = centres.len();
+        centres.push([0.5, 0.5, 0.5]);
+        centres.push([1.0, 1.0, 1.0]);
+        let index = CellCentreIndex::new(&centres).unwrap();
+        assert!(index.hosts[..lone].iter().all(|h| h[3] == NOT_LISTED));
+        assert!(index.hosts[lone][3] > 0.0);
+        let mut visits = 0;
+        let entry = index.host_entry(3);
+        index.for_each_inside_from(entry, [4e-6, 0.0, 0.0], 2.5e-6, |_, _| visits += 1);
+        assert!(
+            visits > 10,
+            "the cluster is still searched through its buckets: {visits}"
+        );
     }
 
     #[test]

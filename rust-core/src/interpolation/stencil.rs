@@ -8,7 +8,7 @@
 //! bitwise those of [`SizeWeighted::partial_sums_vector`](super::SizeWeighted::partial_sums_vector).
 
 use super::size_weighted::{
-    check_partial_inputs, CellCentreIndex, EXACT_HIT_FRACTION, PARTIAL_WIDTH,
+    check_partial_inputs, CellCentreIndex, HostEntry, EXACT_HIT_FRACTION, PARTIAL_WIDTH,
 };
 use crate::error::Result;
 use crate::particles::ParticleView;
@@ -24,6 +24,8 @@ pub struct SizeWeightedStencil {
     radii: Vec<f64>,
     offsets: Vec<usize>,
     entries: Vec<(u32, f64)>,
+    /// The host-cell entries of the particles, gathered before the searches.
+    hosts: Vec<Option<HostEntry>>,
     searches: usize,
 }
 
@@ -63,11 +65,15 @@ impl SizeWeightedStencil {
         self.offsets.clear();
         self.entries.clear();
         self.offsets.push(0);
+        // Gathered in a loop of its own, so that the cache misses overlap (see `host_entry`).
+        self.hosts.clear();
+        self.hosts
+            .extend(particles.cells.iter().map(|&c| index.host_entry(c)));
         for i in 0..particles.len() {
             let (x, r) = (particles.positions[i], particles.radii[i]);
             if r > 0.0 && index.ball_reaches(x, r) {
                 let entries = &mut self.entries;
-                index.for_each_inside(x, r, |c, d| {
+                index.for_each_inside_from(self.hosts[i], x, r, |c, d| {
                     // Cell indices come from the index, whose size fits the u32 cells of a mesh.
                     let weight = if d <= EXACT_HIT_FRACTION * r {
                         EXACT
