@@ -41,55 +41,102 @@ fn partial_rows(flat: &[f64]) -> Result<&[[f64; PARTIAL_WIDTH]], CouplingError> 
     }
 }
 
+/// Up to three vector fields of a step; the first `k` of them are given.
+type GivenFields<'a> = [&'a [[f64; 3]]; 3];
+
+/// The non-empty ones of up to three flat vector fields, in order, and their number (the
+/// bridge passes an empty slice for a field the step does not interpolate). No allocation:
+/// this runs every coupling step.
+fn given_fields<'a>(
+    fields: [(&'static str, &'a [f64]); 3],
+) -> Result<(GivenFields<'a>, usize), CouplingError> {
+    let mut given: [&[[f64; 3]]; 3] = [&[]; 3];
+    let mut k = 0;
+    for (what, field) in fields {
+        if !field.is_empty() {
+            given[k] = vectors(what, field)?;
+            k += 1;
+        }
+    }
+    Ok((given, k))
+}
+
 impl SizeWeightedInterpolation {
+    /// The partial sums of the step's fields (`first`, then `second` and `third` where not
+    /// empty) into `partial`, slot-major: one search and one validation of the particles for
+    /// all of them, and one reduction on the C++ side.
+    #[allow(clippy::too_many_arguments)]
     pub fn partial_sums(
         &mut self,
         positions: &[f64],
         radii: &[f64],
         cells: &[i32],
-        field: &[f64],
+        first: &[f64],
+        second: &[f64],
+        third: &[f64],
         partial: &mut [f64],
     ) -> Result<(), String> {
         guard::run(|| {
             let positions = vectors("positions", positions)?;
             // Every slot with a radius counts here, whatever its host rank.
             let particles = ParticleView::without_velocities(positions, radii, cells)?;
+            let (fields, k) =
+                given_fields([("first", first), ("second", second), ("third", third)])?;
+            let fields = &fields[..k];
             let len = partial.len();
             let (rows, rest) = partial.as_chunks_mut::<PARTIAL_WIDTH>();
             if !rest.is_empty() {
                 return Err(CouplingError::LengthMismatch {
                     what: "partial",
-                    expected: PARTIAL_WIDTH * positions.len(),
+                    expected: PARTIAL_WIDTH * positions.len() * fields.len(),
                     found: len,
                 });
             }
-            self.stencil.partial_sums_vector(
-                &particles,
-                &self.index,
-                vectors("field", field)?,
-                rows,
-            )
+            self.stencil
+                .partial_sums_vectors(&particles, &self.index, fields, rows)
         })
     }
 
+    /// The values of the step's fields at the slots hosted here from the summed partial sums
+    /// (zero elsewhere), each into its own output (`first_out` ... `third_out`, empty where
+    /// the field is).
+    #[allow(clippy::too_many_arguments)]
     pub fn finish(
         &self,
         positions: &[f64],
         radii: &[f64],
         cells: &[i32],
-        field: &[f64],
+        first: &[f64],
+        second: &[f64],
+        third: &[f64],
         partial: &[f64],
-        out: &mut [f64],
+        first_out: &mut [f64],
+        second_out: &mut [f64],
+        third_out: &mut [f64],
     ) -> Result<(), String> {
         guard::run(|| {
             let positions = vectors("positions", positions)?;
             let particles = ParticleView::without_velocities(positions, radii, cells)?;
-            SizeWeighted::finish_vector(
+            let (fields, k) =
+                given_fields([("first", first), ("second", second), ("third", third)])?;
+            let mut outs: [&mut [[f64; 3]]; 3] = [&mut [], &mut [], &mut []];
+            let mut given = 0;
+            for (what, field, out) in [
+                ("first_out", first, first_out),
+                ("second_out", second, second_out),
+                ("third_out", third, third_out),
+            ] {
+                if !field.is_empty() {
+                    outs[given] = vectors_mut(what, out)?;
+                    given += 1;
+                }
+            }
+            SizeWeighted::finish_vectors(
                 &particles,
                 &self.index,
-                vectors("field", field)?,
+                &fields[..k],
                 partial_rows(partial)?,
-                vectors_mut("out", out)?,
+                &mut outs[..given],
             )
         })
     }

@@ -154,25 +154,33 @@ pub mod ffi {
         fn new_size_weighted(cell_centres: &[f64]) -> Result<Box<SizeWeightedInterpolation>>;
         /// Values per slot of the partial sums.
         fn size_weighted_partial_width() -> usize;
-        /// Per-slot partial sums over this rank's cells (to be summed over the ranks); the
-        /// search is reused while positions and radii are those of the previous call.
+        /// Per-slot partial sums over this rank's cells (to be summed over the ranks) of up to
+        /// three vector fields at once (`second`, `third` empty if not needed), slot-major;
+        /// the search is reused while positions and radii are those of the previous call.
         fn partial_sums(
             self: &mut SizeWeightedInterpolation,
             positions: &[f64],
             radii: &[f64],
             cells: &[i32],
-            field: &[f64],
+            first: &[f64],
+            second: &[f64],
+            third: &[f64],
             partial: &mut [f64],
         ) -> Result<()>;
-        /// Values at the slots hosted here from the summed partial sums (zero elsewhere).
+        /// Values of those fields at the slots hosted here from the summed partial sums (zero
+        /// elsewhere), each into its output.
         fn finish(
             self: &SizeWeightedInterpolation,
             positions: &[f64],
             radii: &[f64],
             cells: &[i32],
-            field: &[f64],
+            first: &[f64],
+            second: &[f64],
+            third: &[f64],
             partial: &[f64],
-            out: &mut [f64],
+            first_out: &mut [f64],
+            second_out: &mut [f64],
+            third_out: &mut [f64],
         ) -> Result<()>;
 
         /// The list of fluid force models with their per-particle scratch memory.

@@ -328,19 +328,29 @@ void Foam::cfdDemCoupling::evolve
     // 4. Interpolation and forces, only of the fields the enabled forces read.
     // Straight into the DEM's array: with implicit drag LIGGGHTS takes it as uf.
     rust::Slice<double> fluidVelocity(dem_.fluidVelocity(), size_t(3*nSlots));
-    interpolation_->interpolate(U, slots, fluidVelocity);
+    const auto vectorsOf = [](vectorField& f)
+    {
+        return particleVectors{reinterpret_cast<double*>(f.data()), size_t(3*f.size())};
+    };
+    UPtrList<const volVectorField> fields(3);
+    List<particleVectors> outs(3);
+    label nFields = 0;
+    fields.set(nFields, &U);
+    outs[nFields++] = particleVectors{fluidVelocity.data(), fluidVelocity.size()};
     if (needs_.pressure_gradient)
     {
-        interpolation_->interpolate(gradp, slots, flatMutable(pressureGradient_));
+        fields.set(nFields, &gradp);
+        outs[nFields++] = vectorsOf(pressureGradient_);
     }
     if (needs_.fluid_acceleration)
     {
-        interpolation_->interpolate
-        (
-            DUDt_->compute(U, phi, voidfraction, advanceDem), slots,
-            flatMutable(fluidAcceleration_)
-        );
+        fields.set(nFields, &DUDt_->compute(U, phi, voidfraction, advanceDem));
+        outs[nFields++] = vectorsOf(fluidAcceleration_);
     }
+    fields.resize(nFields);
+    outs.resize(nFields);
+    // One call for all: sizeWeighted searches once and sums over the ranks once.
+    interpolation_->interpolate(fields, slots, outs);
     times_.interpolate = seconds(clock) - times_.dem - times_.locate - times_.voidage;
     rust::Slice<double> force(dem_.force(), size_t(3*nSlots));
     const scalar dt = mesh_.time().deltaTValue();

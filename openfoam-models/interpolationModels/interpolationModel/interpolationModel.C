@@ -30,3 +30,17 @@ Foam::autoPtr<Foam::interpolationModel> Foam::interpolationModel::New
     }
     return autoPtr<interpolationModel>(cstrIter()(couplingDict, mesh));
 }
+
+
+void Foam::interpolationModel::interpolate
+(
+    const UPtrList<const volVectorField>& fields,
+    const particleSlots& particles,
+    const UList<particleVectors>& outs
+)
+{
+    forAll(fields, i)
+    {
+        interpolate(fields[i], particles, outs[i].slice());
+    }
+}

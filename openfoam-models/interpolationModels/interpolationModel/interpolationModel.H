@@ -24,6 +24,17 @@ SourceFiles
 namespace Foam
 {
 
+//- Where an interpolated vector field goes: 3 values per particle slot (a
+//  rust::Slice<double> cannot be assigned, so lists hold these instead)
+struct particleVectors
+{
+    double* data = nullptr;
+    size_t size = 0;
+
+    rust::Slice<double> slice() const { return {data, size}; }
+};
+
+
 class interpolationModel
 {
 protected:
@@ -61,6 +72,17 @@ public:
         const particleSlots& particles,
         rust::Slice<double> out
     ) = 0;
+
+    //- The vector fields of one coupling step at once, fields[i] into
+    //  outs[i]. The default takes them one by one; a model that searches
+    //  per particle (sizeWeighted) searches once and, on a decomposed mesh,
+    //  sums over the ranks once.
+    virtual void interpolate
+    (
+        const UPtrList<const volVectorField>& fields,
+        const particleSlots& particles,
+        const UList<particleVectors>& outs
+    );
 };
 
 } // End namespace Foam

@@ -14,8 +14,8 @@ Description
     Parallel: every rank sums over its own cell centres inside every
     particle's sphere (particles whose sphere misses the rank's bounding box
     cost one box test), the sums are added over the ranks (one
-    listCombineGather/Scatter of 8 values per particle slot), and the host
-    rank divides. Centres on the other side of a processor boundary are so
+    listCombineGather/Scatter of 8 values per particle slot and field, for
+    all the fields of a step at once), and the host rank divides. Centres on the other side of a processor boundary are so
     included exactly: -np N gives the serial values to round-off.
 
 Usage
@@ -58,6 +58,15 @@ public:
         const volVectorField& field,
         const particleSlots& particles,
         rust::Slice<double> out
+    ) override;
+
+    //- Up to three fields in one search and one sum over the ranks (more:
+    //  in groups of three)
+    void interpolate
+    (
+        const UPtrList<const volVectorField>& fields,
+        const particleSlots& particles,
+        const UList<particleVectors>& outs
     ) override;
 };
 

@@ -545,29 +545,56 @@ impl SizeWeighted {
         partial: &[[f64; PARTIAL_WIDTH]],
         out: &mut [[f64; 3]],
     ) -> Result<()> {
-        check_len("field", index.n_cells(), field.len())?;
-        check_len("partial", particles.len(), partial.len())?;
-        check_inputs(particles, index, out.len())?;
-        for (i, o) in out.iter_mut().enumerate() {
-            let Ok(Some(host)) = host_cell(particles.cells, i, index.n_cells()) else {
-                *o = [0.0; 3];
-                continue;
-            };
-            let s = &partial[i];
-            let v = if s[4] > 0.0 {
-                [s[5] / s[4], s[6] / s[4], s[7] / s[4]]
-            } else if s[0] > 0.0 {
-                [s[1] / s[0], s[2] / s[0], s[3] / s[0]]
-            } else {
-                field[host]
-            };
-            if !v.iter().all(|c| c.is_finite()) {
-                return Err(CouplingError::NonFinite {
-                    what: "partial",
-                    index: i,
-                });
+        Self::finish_vectors(particles, index, &[field], partial, &mut [out])
+    }
+
+    /// Step 2 for several fields at once, from the partial sums of
+    /// [`SizeWeightedStencil::partial_sums_vectors`](super::SizeWeightedStencil::partial_sums_vectors)
+    /// (row `i k + j`: particle i, field j); `outs[j]` gets field j's values. The host cells
+    /// are checked once for all the fields.
+    ///
+    /// # Errors
+    /// [`CouplingError::LengthMismatch`] (`fields` and `outs` differ in number, or a length),
+    /// [`CouplingError::InvalidCell`], [`CouplingError::NonFinite`]. On error the outputs may
+    /// be partly written (the bridge turns it into a FatalError).
+    pub fn finish_vectors(
+        particles: &ParticleView,
+        index: &CellCentreIndex,
+        fields: &[&[[f64; 3]]],
+        partial: &[[f64; PARTIAL_WIDTH]],
+        outs: &mut [&mut [[f64; 3]]],
+    ) -> Result<()> {
+        let k = fields.len();
+        check_len("outs", k, outs.len())?;
+        check_len("partial", particles.len() * k, partial.len())?;
+        for (field, out) in fields.iter().zip(outs.iter()) {
+            check_len("field", index.n_cells(), field.len())?;
+            check_len("out", particles.len(), out.len())?;
+        }
+        check_inputs(particles, index, particles.len())?;
+        for i in 0..particles.len() {
+            let host = host_cell(particles.cells, i, index.n_cells())?;
+            for (j, (field, out)) in fields.iter().zip(outs.iter_mut()).enumerate() {
+                let Some(host) = host else {
+                    out[i] = [0.0; 3];
+                    continue;
+                };
+                let s = &partial[i * k + j];
+                let v = if s[4] > 0.0 {
+                    [s[5] / s[4], s[6] / s[4], s[7] / s[4]]
+                } else if s[0] > 0.0 {
+                    [s[1] / s[0], s[2] / s[0], s[3] / s[0]]
+                } else {
+                    field[host]
+                };
+                if !v.iter().all(|c| c.is_finite()) {
+                    return Err(CouplingError::NonFinite {
+                        what: "partial",
+                        index: i,
+                    });
+                }
+                out[i] = v;
             }
-            *o = v;
         }
         Ok(())
     }

@@ -7,10 +7,8 @@
 //! entries. The entries are visited in the order of the direct search, so the sums are
 //! bitwise those of [`SizeWeighted::partial_sums_vector`](super::SizeWeighted::partial_sums_vector).
 
-use super::size_weighted::{
-    check_partial_inputs, CellCentreIndex, HostEntry, EXACT_HIT_FRACTION, PARTIAL_WIDTH,
-};
-use crate::error::Result;
+use super::size_weighted::{CellCentreIndex, HostEntry, EXACT_HIT_FRACTION, PARTIAL_WIDTH};
+use crate::error::{check_finite3, check_len, Result};
 use crate::particles::ParticleView;
 
 /// Weight stored for a centre on the particle centre (taken alone, eq 17's guard).
@@ -101,24 +99,54 @@ impl SizeWeightedStencil {
         field: &[[f64; 3]],
         partial: &mut [[f64; PARTIAL_WIDTH]],
     ) -> Result<()> {
-        check_partial_inputs(particles, index, field, partial.len())?;
+        self.partial_sums_vectors(particles, index, &[field], partial)
+    }
+
+    /// The partial sums of several fields at the same particles in one pass: row `i k + j` of
+    /// `partial` (k = `fields.len()`) is particle i's for field j, each bitwise what
+    /// [`SizeWeightedStencil::partial_sums_vector`] gives for that field alone. One search,
+    /// one pass over the stored entries, and on a decomposed mesh one reduction, for all the
+    /// fields of a coupling step.
+    ///
+    /// # Errors
+    /// [`crate::error::CouplingError::LengthMismatch`] (a field, or `partial` not n k rows),
+    /// [`crate::error::CouplingError::NonFinite`] (a field). Nothing is written then.
+    pub fn partial_sums_vectors(
+        &mut self,
+        particles: &ParticleView,
+        index: &CellCentreIndex,
+        fields: &[&[[f64; 3]]],
+        partial: &mut [[f64; PARTIAL_WIDTH]],
+    ) -> Result<()> {
+        particles.check_lengths()?;
+        for field in fields {
+            check_len("field", index.n_cells(), field.len())?;
+            check_finite3("field", field)?;
+        }
+        let k = fields.len();
+        check_len("partial", particles.len() * k, partial.len())?;
+        if k == 0 {
+            return Ok(());
+        }
         if !self.is_current(particles) {
             self.rebuild(particles, index);
         }
-        for (i, out) in partial.iter_mut().enumerate() {
-            *out = [0.0; PARTIAL_WIDTH];
+        for (i, rows) in partial.chunks_exact_mut(k).enumerate() {
+            rows.fill([0.0; PARTIAL_WIDTH]);
             for &(c, w) in &self.entries[self.offsets[i]..self.offsets[i + 1]] {
-                let u = field[c as usize];
-                if w == EXACT {
-                    out[4] += 1.0;
-                    out[5] += u[0];
-                    out[6] += u[1];
-                    out[7] += u[2];
-                } else {
-                    out[0] += w;
-                    out[1] += w * u[0];
-                    out[2] += w * u[1];
-                    out[3] += w * u[2];
+                for (out, field) in rows.iter_mut().zip(fields) {
+                    let u = field[c as usize];
+                    if w == EXACT {
+                        out[4] += 1.0;
+                        out[5] += u[0];
+                        out[6] += u[1];
+                        out[7] += u[2];
+                    } else {
+                        out[0] += w;
+                        out[1] += w * u[0];
+                        out[2] += w * u[1];
+                        out[3] += w * u[2];
+                    }
                 }
             }
         }
@@ -171,6 +199,61 @@ mod tests {
             assert_eq!(stencil.searches(), round + 1);
             positions[0][2] += 1e-9; // one particle moves: the next round searches again
         }
+    }
+
+    #[test]
+    fn several_fields_at_once_give_each_field_alone_bitwise() {
+        let h = 0.01;
+        let mesh = BoxMesh::new(6, 5, 4, h);
+        let index = CellCentreIndex::new(&mesh.centres).unwrap();
+        let positions = [
+            [0.031, 0.022, 0.017],
+            [0.025, 0.025, 0.025], // on a cell centre
+            [0.001, 0.049, 0.02],
+            [0.5, 0.5, 0.5],
+        ];
+        let radii = [0.014, 0.012, 0.003, 0.01];
+        let cells = [0, 1, 2, -1];
+        let view = ParticleView::new(&positions, &positions, &radii, &cells).unwrap();
+        let fields = [
+            field(&mesh),
+            mesh.centres.clone(),
+            vec![[1.0, -2.0, 0.5]; mesh.centres.len()],
+        ];
+        let refs: Vec<&[[f64; 3]]> = fields.iter().map(Vec::as_slice).collect();
+        let (n, k) = (positions.len(), fields.len());
+        let mut together = vec![[9.0; PARTIAL_WIDTH]; n * k];
+        let mut stencil = SizeWeightedStencil::new();
+        stencil
+            .partial_sums_vectors(&view, &index, &refs, &mut together)
+            .unwrap();
+        let mut outs = vec![vec![[7.0; 3]; n]; k];
+        let mut out_refs: Vec<&mut [[f64; 3]]> = outs.iter_mut().map(Vec::as_mut_slice).collect();
+        SizeWeighted::finish_vectors(&view, &index, &refs, &together, &mut out_refs).unwrap();
+        for (j, f) in fields.iter().enumerate() {
+            let mut alone = vec![[0.0; PARTIAL_WIDTH]; n];
+            SizeWeighted::partial_sums_vector(&view, &index, f, &mut alone).unwrap();
+            let mut out = vec![[0.0; 3]; n];
+            SizeWeighted::finish_vector(&view, &index, f, &alone, &mut out).unwrap();
+            for i in 0..n {
+                let bits = |r: &[f64]| r.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+                assert_eq!(
+                    bits(&together[i * k + j]),
+                    bits(&alone[i]),
+                    "particle {i} field {j}"
+                );
+                assert_eq!(bits(&outs[j][i]), bits(&out[i]), "particle {i} field {j}");
+            }
+        }
+        assert_eq!(stencil.searches(), 1);
+        assert_eq!(outs[0][3], [0.0; 3], "a particle off this rank gets zero");
+        // Mismatched counts are refused.
+        assert!(stencil
+            .partial_sums_vectors(&view, &index, &refs, &mut together[1..])
+            .is_err());
+        let mut two: Vec<&mut [[f64; 3]]> =
+            outs.iter_mut().take(2).map(Vec::as_mut_slice).collect();
+        assert!(SizeWeighted::finish_vectors(&view, &index, &refs, &together, &mut two).is_err());
     }
 
     #[test]

@@ -83,7 +83,8 @@ pub struct DiffusionVoidage {
     gamma_is_pcm: bool,
     reach: Vec<i32>,
     class_field: Vec<f64>,
-    momentum: Vec<[f64; 3]>,
+    /// Ksl and the momentum density Ksl Us per cell, diffused together by `smoothExchange`.
+    exchange: Vec<[f64; 4]>,
     class_of: Vec<usize>,
     classes: Vec<SizeClass>,
     class_flags: Vec<f64>,
@@ -140,7 +141,7 @@ impl DiffusionVoidage {
             gamma_is_pcm: false,
             reach: Vec::new(),
             class_field: Vec::new(),
-            momentum: Vec::new(),
+            exchange: Vec::new(),
             class_of: Vec::new(),
             classes: Vec::new(),
             class_flags: Vec::new(),
@@ -523,13 +524,13 @@ impl DiffusionVoidage {
         }
         check_len("gamma", n_cells, self.gamma.len())?;
         self.size_for(n_cells, self.class_of.len(), processor.len());
-        for ((m, &k), u) in self.momentum.iter_mut().zip(ksl.iter()).zip(us.iter()) {
-            *m = [k * u[0], k * u[1], k * u[2]];
+        for ((e, &k), u) in self.exchange.iter_mut().zip(ksl.iter()).zip(us.iter()) {
+            *e = [k, k * u[0], k * u[1], k * u[2]];
         }
         let op = self.operator();
         let (tau, steps) = (self.last_tau, self.steps);
         // One plan for the four fields: Ksl (>= 0) is non-zero wherever a momentum component
-        // is, so its reach covers theirs.
+        // is, so its reach covers theirs; one pass over the faces per sub-step for all four.
         let plan = plan_diffusion(
             topology,
             processor,
@@ -542,22 +543,16 @@ impl DiffusionVoidage {
             ksl,
             &mut self.scratch,
         )?;
-        let substeps = run_diffusion(processor, halo, &self.gamma, plan, ksl, &mut self.scratch);
-        for d in 0..3 {
-            for (x, m) in self.class_field.iter_mut().zip(&self.momentum) {
-                *x = m[d];
-            }
-            run_diffusion(
-                processor,
-                halo,
-                &self.gamma,
-                plan,
-                &mut self.class_field,
-                &mut self.scratch,
-            );
-            for (x, m) in self.class_field.iter().zip(self.momentum.iter_mut()) {
-                m[d] = *x;
-            }
+        let substeps = run_diffusion(
+            processor,
+            halo,
+            &self.gamma,
+            plan,
+            &mut self.exchange,
+            &mut self.scratch,
+        );
+        for (k, e) in ksl.iter_mut().zip(&self.exchange) {
+            *k = e[0];
         }
         // Finite fields near the top of the f64 range can overflow in the face fluxes. Checked
         // after the last collective call, so that the other ranks are not left waiting.
@@ -565,9 +560,9 @@ impl DiffusionVoidage {
             return Err(CouplingError::NonFinite { what: "ksl", index });
         }
         if let Some(index) = self
-            .momentum
+            .exchange
             .iter()
-            .position(|m| !m.iter().all(|c| c.is_finite()))
+            .position(|e| !e[1..].iter().all(|c| c.is_finite()))
         {
             return Err(CouplingError::NonFinite {
                 what: "ksl us",
@@ -575,9 +570,9 @@ impl DiffusionVoidage {
             });
         }
         // No division where Ksl = 0: OpenFOAM traps the NaN of 0 / 0 (FOAM_SIGFPE).
-        for ((u, &k), m) in us.iter_mut().zip(ksl.iter()).zip(&self.momentum) {
+        for ((u, &k), e) in us.iter_mut().zip(ksl.iter()).zip(&self.exchange) {
             *u = if k > 0.0 {
-                let v = [m[0] / k, m[1] / k, m[2] / k];
+                let v = [e[1] / k, e[2] / k, e[3] / k];
                 if v.iter().all(|c| c.is_finite()) {
                     v
                 } else {
@@ -611,7 +606,7 @@ impl DiffusionVoidage {
             self.gamma_is_pcm = false;
             self.reach.resize(n_cells, -1);
             self.class_field.resize(n_cells, 0.0);
-            self.momentum.resize(n_cells, [0.0; 3]);
+            self.exchange.resize(n_cells, [0.0; 4]);
         }
         if self.class_of.len() != n_particles {
             self.class_of.resize(n_particles, usize::MAX);

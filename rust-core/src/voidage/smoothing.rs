@@ -211,24 +211,24 @@ impl DiffusionScratch {
     }
 
     fn size_for(&mut self, n_cells: usize, n_faces: usize, n_processor: usize) {
-        if self.rate.len() != n_cells {
-            self.rate.resize(n_cells, 0.0);
+        if self.diagonal.len() != n_cells {
             self.diagonal.resize(n_cells, 0.0);
             self.step_over_volume.resize(n_cells, 0.0);
-            self.weighted.resize(n_cells, 0.0);
         }
+        grow(&mut self.rate, n_cells);
+        grow(&mut self.weighted, n_cells);
         if self.faces.len() != n_faces {
             self.faces.resize(n_faces, (0, 0, 0.0));
         }
         if self.depth.len() != n_cells {
             self.depth.resize(n_cells, u32::MAX);
         }
-        if self.processor_local.len() != n_processor {
+        if self.processor_conductance.len() != n_processor {
             self.processor_conductance.resize(n_processor, 0.0);
-            self.processor_local.resize(n_processor, 0.0);
-            self.processor_remote.resize(n_processor, 0.0);
             self.processor_gamma.resize(n_processor, 0.0);
         }
+        grow(&mut self.processor_local, n_processor);
+        grow(&mut self.processor_remote, n_processor);
     }
 }
 
@@ -329,6 +329,7 @@ pub(crate) fn diffuse(
     let plan = plan_diffusion(
         topology, processor, adjacency, halo, gamma, form, tau, min_steps, field, scratch,
     )?;
+    let field = field.as_chunks_mut::<1>().0;
     Ok(run_diffusion(processor, halo, gamma, plan, field, scratch))
 }
 
@@ -376,7 +377,10 @@ pub(crate) fn plan_diffusion(
     for (l, &c) in scratch.processor_local.iter_mut().zip(processor.cells) {
         *l = gamma[c as usize];
     }
-    halo.exchange(&scratch.processor_local, &mut scratch.processor_gamma);
+    halo.exchange(
+        &scratch.processor_local[..n_processor],
+        &mut scratch.processor_gamma,
+    );
 
     // Only a mesh owned by a `DiffusionMesh` has an identity (its slices cannot change).
     let mesh = adjacency.map(CellFaces::id);
@@ -495,13 +499,18 @@ fn conductances(
 }
 
 /// The sub-steps of a [`DiffusionPlan`] on `field`, whose non-zero cells must lie within the
-/// plan's support. Collective (one halo exchange per sub-step). Returns the sub-steps taken.
-pub(crate) fn run_diffusion(
+/// plan's support. Collective (one halo exchange per sub-step and component). Returns the
+/// sub-steps taken.
+///
+/// `N` components per cell are diffused together, each exactly as it would be alone (same
+/// operations in the same order, so the same bits): one pass over the faces per sub-step for
+/// all of them, which is what makes the four exchange fields of `smoothExchange` cheap.
+pub(crate) fn run_diffusion<const N: usize>(
     processor: &ProcessorFaces,
     halo: &mut dyn Halo,
     gamma: &[f64],
     plan: DiffusionPlan,
-    field: &mut [f64],
+    field: &mut [[f64; N]],
     scratch: &mut DiffusionScratch,
 ) -> usize {
     let DiffusionPlan {
@@ -509,7 +518,11 @@ pub(crate) fn run_diffusion(
         local,
         paper,
     } = plan;
-    let n_processor = processor.len();
+    let (n_cells, n_processor) = (field.len(), processor.len());
+    grow(&mut scratch.rate, N * n_cells);
+    grow(&mut scratch.weighted, N * n_cells);
+    grow(&mut scratch.processor_local, N * n_processor);
+    grow(&mut scratch.processor_remote, N * n_processor);
     let DiffusionScratch {
         rate,
         faces,
@@ -523,25 +536,35 @@ pub(crate) fn run_diffusion(
         active_faces,
         ..
     } = scratch;
-    rate.fill(0.0);
+    let rate = rate[..N * n_cells].as_chunks_mut::<N>().0;
+    let weighted = weighted[..N * n_cells].as_chunks_mut::<N>().0;
+    // Component-major: the halo exchanges one component at a time.
+    let processor_local = &mut processor_local[..N * n_processor];
+    let processor_remote = &mut processor_remote[..N * n_processor];
+    rate.fill([0.0; N]);
     if local && paper {
-        weighted.fill(0.0); // zero outside the reach, as the field there
+        weighted.fill([0.0; N]); // zero outside the reach, as the field there
     }
     for _ in 0..steps {
         // The face flux is k (s_N - s_P) with s = Gamma a (`paper`) or s = a.
         if paper {
+            let scale = |w: &mut [f64; N], g: f64, a: &[f64; N]| {
+                for j in 0..N {
+                    w[j] = g * a[j];
+                }
+            };
             if local {
                 for &c in active_cells.iter() {
                     let c = c as usize;
-                    weighted[c] = gamma[c] * field[c];
+                    scale(&mut weighted[c], gamma[c], &field[c]);
                 }
             } else {
-                for ((w, &g), &a) in weighted.iter_mut().zip(gamma).zip(field.iter()) {
-                    *w = g * a;
+                for ((w, &g), a) in weighted.iter_mut().zip(gamma).zip(field.iter()) {
+                    scale(w, g, a);
                 }
             }
         }
-        let source: &[f64] = if paper { weighted } else { field };
+        let source: &[[f64; N]] = if paper { weighted } else { field };
         if local {
             add_face_fluxes(
                 active_faces.iter().map(|&f| faces[f as usize]),
@@ -551,25 +574,40 @@ pub(crate) fn run_diffusion(
         } else {
             add_face_fluxes(faces.iter().copied(), source, rate);
         }
-        for (l, &c) in processor_local.iter_mut().zip(processor.cells) {
-            *l = field[c as usize];
+        // Collective: called on every rank, with or without processor faces.
+        #[allow(clippy::needless_range_loop)] // j is the component, of the cells and the buffers
+        for j in 0..N {
+            let part = j * n_processor..(j + 1) * n_processor;
+            for (l, &c) in processor_local[part.clone()]
+                .iter_mut()
+                .zip(processor.cells)
+            {
+                *l = field[c as usize][j];
+            }
+            halo.exchange(&processor_local[part.clone()], &mut processor_remote[part]);
         }
-        halo.exchange(processor_local, processor_remote);
         for i in 0..n_processor {
             let p = processor.cells[i] as usize;
             let k = processor_conductance[i];
-            let remote = processor_remote[i];
-            rate[p] += if paper {
-                k * (processor_gamma[i] * remote - gamma[p] * field[p])
-            } else {
-                k * (remote - field[p])
-            };
+            for j in 0..N {
+                let remote = processor_remote[j * n_processor + i];
+                rate[p][j] += if paper {
+                    k * (processor_gamma[i] * remote - gamma[p] * field[p][j])
+                } else {
+                    k * (remote - field[p][j])
+                };
+            }
         }
+        let update = |a: &mut [f64; N], r: &mut [f64; N], s: f64| {
+            for j in 0..N {
+                a[j] += r[j] * s;
+                r[j] = 0.0;
+            }
+        };
         if local {
             for &c in active_cells.iter() {
                 let c = c as usize;
-                field[c] += rate[c] * step_over_volume[c];
-                rate[c] = 0.0;
+                update(&mut field[c], &mut rate[c], step_over_volume[c]);
             }
         } else {
             for ((a, r), &s) in field
@@ -577,24 +615,39 @@ pub(crate) fn run_diffusion(
                 .zip(rate.iter_mut())
                 .zip(step_over_volume.iter())
             {
-                *a += *r * s;
-                *r = 0.0;
+                update(a, r, s);
             }
         }
     }
     steps
 }
 
-/// rate_P += F, rate_N -= F with F = k (s_N - s_P) for every face (owner P, neighbour N, k).
+/// Grows `v` to at least `len` entries (never shrinks: a buffer sized for four components keeps
+/// serving the one-component calls without reallocating).
+fn grow(v: &mut Vec<f64>, len: usize) {
+    if v.len() < len {
+        v.resize(len, 0.0);
+    }
+}
+
+/// rate_P += F, rate_N -= F with F = k (s_N - s_P) for every face (owner P, neighbour N, k),
+/// per component.
 /// (Summing the owner's share in a register while the owner repeats was 5 % faster on a box
 /// mesh but 20 % slower on the O-grid pipe, whose irregular runs defeat the branch predictor.)
 #[inline]
-fn add_face_fluxes(faces: impl Iterator<Item = (u32, u32, f64)>, source: &[f64], rate: &mut [f64]) {
+fn add_face_fluxes<const N: usize>(
+    faces: impl Iterator<Item = (u32, u32, f64)>,
+    source: &[[f64; N]],
+    rate: &mut [[f64; N]],
+) {
     for (p, n, k) in faces {
         let (p, n) = (p as usize, n as usize);
-        let flux = k * (source[n] - source[p]);
-        rate[p] += flux;
-        rate[n] -= flux;
+        let (sp, sn) = (source[p], source[n]);
+        for j in 0..N {
+            let flux = k * (sn[j] - sp[j]);
+            rate[p][j] += flux;
+            rate[n][j] -= flux;
+        }
     }
 }
 
