@@ -16,6 +16,17 @@ import os
 import sys
 
 
+
+def replace_block(path, begin, end, block):
+    """Writes `block` (which starts with `begin` and ends with `end`) over the old block between
+    those markers in the file at `path`, or appends it if the file has none."""
+    text = open(path).read()
+    if begin in text:
+        text = text[:text.index(begin)] + block + text[text.index(end) + len(end):]
+    else:
+        text = text.rstrip("\n") + "\n\n" + block + "\n"
+    open(path, "w").write(text)
+
 def rows(cfd):
     out = []
     for path in sorted(glob.glob(os.path.join(cfd, "postProcessing", "cfdDemCoupling", "*", "coupling*.csv"))):

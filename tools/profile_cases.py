@@ -89,16 +89,26 @@ HEADER = ("| case | particles | steps | DEM | locate | voidage | interpolation |
           "|---|---|---|---|---|---|---|---|---|---|---|---|---|")
 
 
-def main():
-    parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
-    parser.add_argument("--only", default="sphere,bed,binary")
-    parser.add_argument("--np", nargs="+", type=int, default=[1, 2])
+def case_arguments(description, cases, block, extra=None):
+    """The options of the case-running tools (`--only`, `--binary-end-time`, `--keep`, `--update`,
+    plus `extra(parser)`'s) and the scratch folder: `--keep`'s, else a new temporary one."""
+    parser = argparse.ArgumentParser(description=description)
+    parser.add_argument("--only", default=cases)
     parser.add_argument("--binary-end-time", type=float, default=0.3)
     parser.add_argument("--keep", help="keep the run folders here")
-    parser.add_argument("--update", help="Markdown file whose profile block to replace")
+    parser.add_argument("--update", help=f"Markdown file whose {block} block to replace")
+    if extra:
+        extra(parser)
     args = parser.parse_args()
-    scratch = args.keep or tempfile.mkdtemp(prefix="profiles_")
+    scratch = args.keep or tempfile.mkdtemp(prefix=block.replace(" ", "_") + "_")
     os.makedirs(scratch, exist_ok=True)
+    return args, scratch
+
+
+def main():
+    args, scratch = case_arguments(
+        __doc__.split("\n")[0], "sphere,bed,binary", "profile",
+        lambda p: p.add_argument("--np", nargs="+", type=int, default=[1, 2]))
     names = {"sphere": "settlingSphere", "bed": "fluidisedBed --short",
              "binary": f"binarySegregation --ci, {args.binary_end_time:g} s"}
     rows = []
@@ -117,12 +127,7 @@ def main():
              f"the first 10, in ms per coupling step).\n\n{HEADER}\n" + "\n".join(rows) + f"\n{END}")
     print("\n" + block)
     if args.update:
-        text = open(args.update).read()
-        if BEGIN in text:
-            text = text[:text.index(BEGIN)] + block + text[text.index(END) + len(END):]
-        else:
-            text = text.rstrip("\n") + "\n\n" + block + "\n"
-        open(args.update, "w").write(text)
+        case_profile.replace_block(args.update, BEGIN, END, block)
 
 
 if __name__ == "__main__":

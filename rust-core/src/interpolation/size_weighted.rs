@@ -220,16 +220,19 @@ impl CellCentreIndex {
     ) {
         let r2 = r * r;
         if let (Some(host), true) = (host, r2.is_normal()) {
+            // |x - x_host| + r < limit, tested as d^2 < (limit - r)^2: no square root before
+            // the branch (the 0.1 % margin of the limits covers the different round-off).
             let p = Vector3::from(x);
             let d2 = (Vector3::from(host.centre) - p).norm_squared();
-            let d = d2.sqrt();
-            if d + r < host.clearance {
+            let room = host.clearance - r;
+            if room > 0.0 && d2 < room * room {
                 if d2 <= r2 {
-                    visit(host.cell, d);
+                    visit(host.cell, d2.sqrt());
                 }
                 return;
             }
-            if d + r < self.reach && host.clearance != NOT_LISTED {
+            let room = self.reach - r;
+            if host.clearance != NOT_LISTED && room > 0.0 && d2 < room * room {
                 let listed = self.near_starts[host.cell]..self.near_starts[host.cell + 1];
                 for &k in &self.near[listed] {
                     let k = k as usize;
