@@ -516,19 +516,8 @@ impl SizeWeighted {
                 continue;
             }
             index.for_each_inside_from(index.host_entry(particles.cells[i]), x, r, |c, d| {
-                let u = field[c];
-                if d <= EXACT_HIT_FRACTION * r {
-                    out[4] += 1.0;
-                    out[5] += u[0];
-                    out[6] += u[1];
-                    out[7] += u[2];
-                } else {
-                    let w = 1.0 / d;
-                    out[0] += w;
-                    out[1] += w * u[0];
-                    out[2] += w * u[1];
-                    out[3] += w * u[2];
-                }
+                let exact = d <= EXACT_HIT_FRACTION * r;
+                add_to_partial(out, exact, if exact { 0.0 } else { 1.0 / d }, field[c]);
             });
         }
         Ok(())
@@ -574,9 +563,10 @@ impl SizeWeighted {
             check_len("field", index.n_cells(), field.len())?;
             check_len("out", particles.len(), out.len())?;
         }
+        // Every host cell is checked before anything is written (the outputs' lengths above).
         check_inputs(particles, index, particles.len())?;
         for i in 0..particles.len() {
-            let host = host_cell(particles.cells, i, index.n_cells())?;
+            let host = usize::try_from(particles.cells[i]).ok(); // < n_cells: checked
             for (j, (field, out)) in fields.iter().zip(outs.iter_mut()).enumerate() {
                 let Some(host) = host else {
                     out[i] = [0.0; 3];
@@ -600,6 +590,23 @@ impl SizeWeighted {
             }
         }
         Ok(())
+    }
+}
+
+/// Adds one centre's value `u` to a particle's partial sums: to the exact-hit count and sum, or
+/// with the inverse-distance weight `w` (1/m) to the weighted ones.
+#[inline]
+pub(crate) fn add_to_partial(out: &mut [f64; PARTIAL_WIDTH], exact: bool, w: f64, u: [f64; 3]) {
+    if exact {
+        out[4] += 1.0;
+        out[5] += u[0];
+        out[6] += u[1];
+        out[7] += u[2];
+    } else {
+        out[0] += w;
+        out[1] += w * u[0];
+        out[2] += w * u[1];
+        out[3] += w * u[2];
     }
 }
 

@@ -7,7 +7,9 @@
 //! entries. The entries are visited in the order of the direct search, so the sums are
 //! bitwise those of [`SizeWeighted::partial_sums_vector`](super::SizeWeighted::partial_sums_vector).
 
-use super::size_weighted::{CellCentreIndex, HostEntry, EXACT_HIT_FRACTION, PARTIAL_WIDTH};
+use super::size_weighted::{
+    add_to_partial, CellCentreIndex, HostEntry, EXACT_HIT_FRACTION, PARTIAL_WIDTH,
+};
 use crate::error::{check_finite3, check_len, Result};
 use crate::particles::ParticleView;
 
@@ -135,18 +137,7 @@ impl SizeWeightedStencil {
             rows.fill([0.0; PARTIAL_WIDTH]);
             for &(c, w) in &self.entries[self.offsets[i]..self.offsets[i + 1]] {
                 for (out, field) in rows.iter_mut().zip(fields) {
-                    let u = field[c as usize];
-                    if w == EXACT {
-                        out[4] += 1.0;
-                        out[5] += u[0];
-                        out[6] += u[1];
-                        out[7] += u[2];
-                    } else {
-                        out[0] += w;
-                        out[1] += w * u[0];
-                        out[2] += w * u[1];
-                        out[3] += w * u[2];
-                    }
+                    add_to_partial(out, w == EXACT, w, field[c as usize]);
                 }
             }
         }

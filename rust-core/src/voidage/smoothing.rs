@@ -211,12 +211,12 @@ impl DiffusionScratch {
     }
 
     fn size_for(&mut self, n_cells: usize, n_faces: usize, n_processor: usize) {
+        // `rate`, `weighted` and `processor_remote` are sized by `run_diffusion`, for its
+        // number of components.
         if self.diagonal.len() != n_cells {
             self.diagonal.resize(n_cells, 0.0);
             self.step_over_volume.resize(n_cells, 0.0);
         }
-        grow(&mut self.rate, n_cells);
-        grow(&mut self.weighted, n_cells);
         if self.faces.len() != n_faces {
             self.faces.resize(n_faces, (0, 0, 0.0));
         }
@@ -228,7 +228,6 @@ impl DiffusionScratch {
             self.processor_gamma.resize(n_processor, 0.0);
         }
         grow(&mut self.processor_local, n_processor);
-        grow(&mut self.processor_remote, n_processor);
     }
 }
 
