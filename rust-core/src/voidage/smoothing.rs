@@ -9,6 +9,10 @@ use crate::mesh::check_positive;
 /// Fraction of the explicit stability limit used per sub-step.
 pub const STABILITY_SAFETY: f64 = 0.9;
 
+/// The conductances are updated cell by cell when fewer than 1 / `INCREMENTAL_FRACTION` of the
+/// cells changed Gamma (each costs about its neighbours' face rows), else redone in one pass.
+const INCREMENTAL_FRACTION: usize = 16;
+
 /// Largest number of explicit sub-steps one smoothing call may take.
 pub const MAX_SUBSTEPS: usize = 10_000;
 
@@ -192,6 +196,12 @@ pub struct DiffusionScratch {
     conductance_processor_gamma: Vec<f64>,
     /// Pseudo-time step that `step_over_volume` was made for, m^2 (0: none).
     step_over_volume_of: f64,
+    /// Stability limit of each cell, 0.9 V_c / D_c, m^2.
+    cell_limit: Vec<f64>,
+    /// Cells whose Gamma changed since `conductance_gamma`, then also their neighbours.
+    changed_cells: Vec<u32>,
+    /// Marks of the cells in `changed_cells` (all false between calls).
+    touched: Vec<bool>,
 }
 
 /// Identity of the conductances held by a [`DiffusionScratch`].
@@ -216,6 +226,7 @@ impl DiffusionScratch {
         if self.diagonal.len() != n_cells {
             self.diagonal.resize(n_cells, 0.0);
             self.step_over_volume.resize(n_cells, 0.0);
+            self.cell_limit.resize(n_cells, f64::INFINITY);
         }
         if self.faces.len() != n_faces {
             self.faces.resize(n_faces, (0, 0, 0.0));
@@ -383,14 +394,27 @@ pub(crate) fn plan_diffusion(
 
     // Only a mesh owned by a `DiffusionMesh` has an identity (its slices cannot change).
     let mesh = adjacency.map(CellFaces::id);
-    let reusable = scratch.conductances_of.filter(|key| {
+    let same_mesh = scratch.conductances_of.filter(|key| {
         Some(key.mesh) == mesh
             && key.paper == paper
-            && scratch.conductance_gamma == gamma
             && scratch.conductance_processor_gamma == scratch.processor_gamma
     });
-    let local_dtau_max = match reusable {
-        Some(key) => key.local_dtau_max,
+    let kept = match (same_mesh, adjacency) {
+        (Some(key), _) if scratch.conductance_gamma == gamma => Some(key.local_dtau_max),
+        // Gamma changed in a few cells (the regions' edges moved with the particles): only the
+        // faces and diagonals around them are redone.
+        (Some(_), Some(adjacency)) => {
+            update_conductances(topology, processor, adjacency, gamma, paper, scratch)
+        }
+        _ => None,
+    };
+    let local_dtau_max = match kept {
+        Some(local_dtau_max) => {
+            if let Some(key) = scratch.conductances_of.as_mut() {
+                key.local_dtau_max = local_dtau_max;
+            }
+            local_dtau_max
+        }
         None => {
             let local_dtau_max = conductances(topology, processor, gamma, paper, scratch);
             scratch.conductances_of = mesh.map(|mesh| ConductanceKey {
@@ -488,13 +512,142 @@ fn conductances(
             scratch.diagonal[p] += c * g;
         }
     }
-    let mut dtau_max = f64::INFINITY;
-    for (&d, &v) in scratch.diagonal.iter().zip(topology.cell_volumes) {
-        if d > 0.0 {
-            dtau_max = dtau_max.min(STABILITY_SAFETY * v / d);
+    for ((limit, &d), &v) in scratch
+        .cell_limit
+        .iter_mut()
+        .zip(&scratch.diagonal)
+        .zip(topology.cell_volumes)
+    {
+        *limit = cell_limit(d, v);
+    }
+    smallest(&scratch.cell_limit)
+}
+
+/// The stability limit of one cell, 0.9 V_c / D_c (m^2; +inf for a cell without flux).
+#[inline]
+fn cell_limit(diagonal: f64, volume: f64) -> f64 {
+    if diagonal > 0.0 {
+        STABILITY_SAFETY * volume / diagonal
+    } else {
+        f64::INFINITY
+    }
+}
+
+/// The smallest entry (+inf for none), in four independent lanes (a minimum is exact in any
+/// order, so the result is that of a sequential scan).
+fn smallest(values: &[f64]) -> f64 {
+    let mut lanes = [f64::INFINITY; 4];
+    let mut chunks = values.chunks_exact(4);
+    for chunk in &mut chunks {
+        for (lane, &x) in lanes.iter_mut().zip(chunk) {
+            *lane = lane.min(x);
         }
     }
-    dtau_max
+    let rest = chunks
+        .remainder()
+        .iter()
+        .fold(f64::INFINITY, |m, &x| m.min(x));
+    lanes.iter().fold(rest, |m, &x| m.min(x))
+}
+
+/// [`conductances`] for a Gamma that differs from the one `scratch` holds in a few cells (the
+/// processor-face Gamma unchanged): the faces of the changed cells get new conductances, and the
+/// diagonal of every cell that one of them touches is summed anew over that cell's faces in
+/// face order, internal faces first, as the full pass does, so every value is the same to the
+/// bit. Returns the new stability limit, or `None` (nothing written) when so many cells changed
+/// that the full pass is cheaper.
+fn update_conductances(
+    topology: &MeshTopology,
+    processor: &ProcessorFaces,
+    adjacency: &CellFaces,
+    gamma: &[f64],
+    paper: bool,
+    scratch: &mut DiffusionScratch,
+) -> Option<f64> {
+    let n_cells = topology.n_cells();
+    let DiffusionScratch {
+        faces,
+        diagonal,
+        processor_conductance,
+        processor_gamma,
+        conductance_gamma,
+        changed_cells,
+        touched,
+        cell_limit: limits,
+        ..
+    } = scratch;
+    changed_cells.clear();
+    for (c, (&new, &old)) in gamma.iter().zip(conductance_gamma.iter()).enumerate() {
+        if new.to_bits() != old.to_bits() {
+            if changed_cells.len() >= n_cells / INCREMENTAL_FRACTION {
+                changed_cells.clear();
+                return None;
+            }
+            changed_cells.push(c as u32);
+        }
+    }
+    let harmonic = |a: f64, b: f64| 2.0 * a * b / (a + b);
+    if touched.len() != n_cells {
+        touched.clear();
+        touched.resize(n_cells, false);
+    }
+    // The cells whose diagonal changes (listed in `changed_cells` from here on): the changed
+    // ones and, with `conservative` (whose face conductances depend on both sides' Gamma),
+    // their neighbours.
+    let n_changed = changed_cells.len();
+    for &c in changed_cells.iter() {
+        touched[c as usize] = true;
+        conductance_gamma[c as usize] = gamma[c as usize];
+    }
+    if !paper {
+        for k in 0..n_changed {
+            let c = changed_cells[k] as usize;
+            for &f in adjacency.of(c) {
+                let f = f as usize;
+                let (p, n) = topology.cells_of(f);
+                faces[f].2 = topology.face_coefficient[f] * harmonic(gamma[p], gamma[n]);
+            }
+            for &other in adjacency.neighbours_of(c) {
+                if !touched[other as usize] {
+                    touched[other as usize] = true;
+                    changed_cells.push(other);
+                }
+            }
+        }
+    }
+    for &c in changed_cells.iter() {
+        let c = c as usize;
+        let mut d = 0.0;
+        for &f in adjacency.of(c) {
+            let f = f as usize;
+            d += if paper {
+                topology.face_coefficient[f] * gamma[c]
+            } else {
+                faces[f].2
+            };
+        }
+        diagonal[c] = d;
+    }
+    for i in 0..processor.len() {
+        let p = processor.cells[i] as usize;
+        if !touched[p] {
+            continue;
+        }
+        let c = processor.coefficient[i];
+        if paper {
+            diagonal[p] += c * gamma[p];
+        } else {
+            let g = harmonic(gamma[p], processor_gamma[i]);
+            processor_conductance[i] = c * g;
+            diagonal[p] += c * g;
+        }
+    }
+    for &c in changed_cells.iter() {
+        let c = c as usize;
+        limits[c] = cell_limit(diagonal[c], topology.cell_volumes[c]);
+        touched[c] = false;
+    }
+    Some(smallest(limits))
 }
 
 /// The sub-steps of a [`DiffusionPlan`] on `field`, whose non-zero cells must lie within the
@@ -866,6 +1019,95 @@ mod tests {
         .unwrap();
         assert!((b[1] / b[0] - 1.0).abs() < 1e-9, "ratio {}", b[1] / b[0]);
         assert!((b[0] + b[1] - 1.0).abs() < 1e-14);
+    }
+
+    /// A halo whose other side holds fixed values (so that its Gamma stays put while this
+    /// side's changes).
+    struct FixedHalo;
+
+    impl Halo for FixedHalo {
+        fn exchange(&mut self, _local: &[f64], remote: &mut [f64]) {
+            for (i, r) in remote.iter_mut().enumerate() {
+                *r = 0.25 + 1e-3 * (i % 5) as f64;
+            }
+        }
+        fn reduce_max(&mut self, x: f64) -> f64 {
+            x
+        }
+        fn reduce_min(&mut self, x: f64) -> f64 {
+            x
+        }
+        fn reduce_max_in_place(&mut self, _values: &mut [f64]) {}
+    }
+
+    /// Gamma changes in a few cells from one call to the next (the regions' edges move): the
+    /// conductances updated around them give the field of freshly built ones, to the bit, with
+    /// and without processor faces, and also when so many cells change that the full pass runs.
+    #[test]
+    fn updated_conductances_equal_fresh_ones() {
+        use super::super::halo::DiffusionMesh;
+        let m = BoxMesh::new(12, 10, 8, 0.01);
+        let topo = m.topology();
+        let n = m.volumes.len();
+        let processor_cells: Vec<i32> = (0..n as i32).filter(|c| c % 12 == 11).collect();
+        let processor_coefficient = vec![0.01; processor_cells.len()];
+        let with_processor = ProcessorFaces {
+            cells: &processor_cells,
+            coefficient: &processor_coefficient,
+        };
+        let mut rng = crate::test_util::SplitMix64::new(5);
+        for processor in [ProcessorFaces::default(), with_processor] {
+            let mesh = DiffusionMesh::new(&topo, &processor).unwrap();
+            for form in [DiffusionForm::Paper, DiffusionForm::Conservative] {
+                let mut kept = DiffusionScratch::new();
+                let mut gamma: Vec<f64> =
+                    (0..n).map(|c| if c % 7 < 3 { 1.0 } else { 1e-3 }).collect();
+                let start: Vec<f64> = (0..n).map(|_| rng.unit()).collect();
+                for round in 0..6 {
+                    // Rounds 1-4 change a few cells (the update); round 5 a quarter (the full pass).
+                    let changes = if round == 5 { n / 4 } else { 2 * round };
+                    for _ in 0..changes {
+                        let c = (rng.unit() * n as f64) as usize % n;
+                        gamma[c] = if gamma[c] == 1.0 { 1e-3 } else { 1.0 };
+                    }
+                    if round == 3 {
+                        let c = processor_cells[2] as usize; // a cell on a processor face
+                        gamma[c] = if gamma[c] == 1.0 { 1e-3 } else { 1.0 };
+                    }
+                    let (mut a, mut b) = (start.clone(), start.clone());
+                    let mut fresh = DiffusionScratch::new();
+                    let run = |field: &mut [f64], scratch: &mut DiffusionScratch| {
+                        diffuse(
+                            &mesh.topology(),
+                            &mesh.processor(),
+                            Some(mesh.adjacency()),
+                            &mut FixedHalo,
+                            &gamma,
+                            form,
+                            3e-4,
+                            1,
+                            field,
+                            scratch,
+                        )
+                        .unwrap()
+                    };
+                    let steps = run(&mut a, &mut kept);
+                    assert_eq!(steps, run(&mut b, &mut fresh));
+                    let label = format!("{form:?}, {} processor faces", processor.len());
+                    assert!(
+                        a.iter().zip(&b).all(|(x, y)| x.to_bits() == y.to_bits()),
+                        "{label}, round {round}"
+                    );
+                    assert_eq!(kept.diagonal, fresh.diagonal, "{label}, round {round}");
+                    let updated = (1..5).contains(&round);
+                    assert_eq!(
+                        !kept.changed_cells.is_empty(),
+                        updated,
+                        "{label}, round {round}"
+                    );
+                }
+            }
+        }
     }
 
     #[test]
