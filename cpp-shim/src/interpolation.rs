@@ -114,30 +114,90 @@ impl SizeWeightedInterpolation {
         second_out: &mut [f64],
         third_out: &mut [f64],
     ) -> Result<(), String> {
-        guard::run(|| {
-            let positions = vectors("positions", positions)?;
-            let particles = ParticleView::without_velocities(positions, radii, cells)?;
-            let (fields, k) =
-                given_fields([("first", first), ("second", second), ("third", third)])?;
-            let mut outs: [&mut [[f64; 3]]; 3] = [&mut [], &mut [], &mut []];
-            let mut given = 0;
-            for (what, field, out) in [
-                ("first_out", first, first_out),
-                ("second_out", second, second_out),
-                ("third_out", third, third_out),
-            ] {
-                if !field.is_empty() {
-                    outs[given] = vectors_mut(what, out)?;
-                    given += 1;
-                }
-            }
-            SizeWeighted::finish_vectors(
-                &particles,
-                &self.index,
-                &fields[..k],
-                partial_rows(partial)?,
-                &mut outs[..given],
-            )
-        })
+        values_of_step(
+            (positions, radii, cells),
+            [first, second, third],
+            [first_out, second_out, third_out],
+            |particles, fields, outs| {
+                SizeWeighted::finish_vectors(
+                    particles,
+                    &self.index,
+                    fields,
+                    partial_rows(partial)?,
+                    outs,
+                )
+            },
+        )
     }
+
+    /// The values of the step's fields at every slot with a host cell, in one pass without
+    /// partial sums: for a rank that holds the whole mesh (a serial run), where
+    /// [`Self::partial_sums`] and [`Self::finish`] would give the same values to the bit.
+    #[allow(clippy::too_many_arguments)]
+    pub fn interpolate(
+        &self,
+        positions: &[f64],
+        radii: &[f64],
+        cells: &[i32],
+        first: &[f64],
+        second: &[f64],
+        third: &[f64],
+        first_out: &mut [f64],
+        second_out: &mut [f64],
+        third_out: &mut [f64],
+    ) -> Result<(), String> {
+        values_of_step(
+            (positions, radii, cells),
+            [first, second, third],
+            [first_out, second_out, third_out],
+            |particles, fields, outs| {
+                SizeWeighted::interpolate_vectors(particles, &self.index, fields, outs)
+            },
+        )
+    }
+}
+
+/// The particle slots, the given fields and their outputs of a step's interpolation, checked
+/// and viewed for `compute`, whose error becomes the bridge's.
+fn values_of_step(
+    (positions, radii, cells): (&[f64], &[f64], &[i32]),
+    fields: [&[f64]; 3],
+    outs: [&mut [f64]; 3],
+    compute: impl FnOnce(
+        &ParticleView,
+        &[&[[f64; 3]]],
+        &mut [&mut [[f64; 3]]],
+    ) -> Result<(), CouplingError>,
+) -> Result<(), String> {
+    guard::run(|| {
+        let positions = vectors("positions", positions)?;
+        let particles = ParticleView::without_velocities(positions, radii, cells)?;
+        let [first, second, third] = fields;
+        let (given, k) = given_fields([("first", first), ("second", second), ("third", third)])?;
+        let (mut outs, n_outs) = given_outs(fields, outs)?;
+        compute(&particles, &given[..k], &mut outs[..n_outs])
+    })
+}
+
+/// Up to three vector outputs of a step; the first `k` of them are given.
+type GivenOuts<'a> = [&'a mut [[f64; 3]]; 3];
+
+/// The outputs of the given fields (those with a non-empty slice), in order, and their number.
+fn given_outs<'a>(
+    fields: [&[f64]; 3],
+    outs: [&'a mut [f64]; 3],
+) -> Result<(GivenOuts<'a>, usize), CouplingError> {
+    let mut given: GivenOuts<'a> = [&mut [], &mut [], &mut []];
+    let mut k = 0;
+    for ((what, field), out) in ["first_out", "second_out", "third_out"]
+        .into_iter()
+        .zip(fields)
+        .zip(outs)
+    {
+        if !field.is_empty() {
+            given[k] = vectors_mut(what, out)?;
+            k += 1;
+        }
+    }
+    Ok((given, k))
 }

@@ -182,6 +182,20 @@ pub mod ffi {
             second_out: &mut [f64],
             third_out: &mut [f64],
         ) -> Result<()>;
+        /// Values of those fields at every slot with a host cell in one pass, for a rank that
+        /// holds the whole mesh (serial): what `partial_sums` then `finish` give, to the bit.
+        fn interpolate(
+            self: &SizeWeightedInterpolation,
+            positions: &[f64],
+            radii: &[f64],
+            cells: &[i32],
+            first: &[f64],
+            second: &[f64],
+            third: &[f64],
+            first_out: &mut [f64],
+            second_out: &mut [f64],
+            third_out: &mut [f64],
+        ) -> Result<()>;
 
         /// The list of fluid force models with their per-particle scratch memory.
         type ForceSet;

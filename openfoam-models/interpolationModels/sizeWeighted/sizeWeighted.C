@@ -64,6 +64,20 @@ void Foam::interpolationModels::sizeWeighted::interpolate
             out[j] = outs[first + j];
         }
 
+        if (!Pstream::parRun())
+        {
+            // The whole mesh is here: no partial sums to add up over the ranks.
+            checkedStep("sizeWeighted interpolation", [&]
+            {
+                model_->interpolate
+                (
+                    particles.positionSlice(), particles.radiusSlice(), particles.cellSlice(),
+                    given[0], given[1], given[2],
+                    out[0].slice(), out[1].slice(), out[2].slice()
+                );
+            });
+            continue;
+        }
         const label width = label(coupling::size_weighted_partial_width());
         if (partial_.size() != k*width*particles.n)
         {

@@ -568,28 +568,106 @@ impl SizeWeighted {
         for i in 0..particles.len() {
             let host = usize::try_from(particles.cells[i]).ok(); // < n_cells: checked
             for (j, (field, out)) in fields.iter().zip(outs.iter_mut()).enumerate() {
-                let Some(host) = host else {
-                    out[i] = [0.0; 3];
-                    continue;
+                out[i] = match host {
+                    Some(host) => value_from_partial(&partial[i * k + j], field, host, i)?,
+                    None => [0.0; 3],
                 };
-                let s = &partial[i * k + j];
-                let v = if s[4] > 0.0 {
-                    [s[5] / s[4], s[6] / s[4], s[7] / s[4]]
-                } else if s[0] > 0.0 {
-                    [s[1] / s[0], s[2] / s[0], s[3] / s[0]]
-                } else {
-                    field[host]
-                };
-                if !v.iter().all(|c| c.is_finite()) {
-                    return Err(CouplingError::NonFinite {
-                        what: "partial",
-                        index: i,
-                    });
-                }
-                out[i] = v;
             }
         }
         Ok(())
+    }
+
+    /// Eq 17 for several fields at once when this rank holds the whole mesh (a serial run):
+    /// the partial sums of each particle stay in registers and are finished at once, with no
+    /// partial-sum rows written and read back and one check of the particles. Each value is
+    /// bitwise what [`SizeWeightedStencil::partial_sums_vectors`](super::SizeWeightedStencil::partial_sums_vectors)
+    /// followed by [`SizeWeighted::finish_vectors`] gives (the same sums in the same order);
+    /// zero for a particle outside the mesh. One search per particle for up to
+    /// [`FIELDS_PER_SEARCH`] fields.
+    ///
+    /// # Errors
+    /// [`CouplingError::LengthMismatch`], [`CouplingError::InvalidCell`],
+    /// [`CouplingError::NonFinite`] (a field, or a sum). Nothing is written on a field or cell
+    /// error; the outputs may be partly written on a non-finite sum.
+    pub fn interpolate_vectors(
+        particles: &ParticleView,
+        index: &CellCentreIndex,
+        fields: &[&[[f64; 3]]],
+        outs: &mut [&mut [[f64; 3]]],
+    ) -> Result<()> {
+        check_len("outs", fields.len(), outs.len())?;
+        for (field, out) in fields.iter().zip(outs.iter()) {
+            check_len("field", index.n_cells(), field.len())?;
+            check_finite3("field", field)?;
+            check_len("out", particles.len(), out.len())?;
+        }
+        check_inputs(particles, index, particles.len())?;
+        for (fields, outs) in fields
+            .chunks(FIELDS_PER_SEARCH)
+            .zip(outs.chunks_mut(FIELDS_PER_SEARCH))
+        {
+            for i in 0..particles.len() {
+                let Some(host) = usize::try_from(particles.cells[i]).ok() else {
+                    for out in outs.iter_mut() {
+                        out[i] = [0.0; 3];
+                    }
+                    continue;
+                };
+                let mut sums = [[0.0; PARTIAL_WIDTH]; FIELDS_PER_SEARCH];
+                let (x, r) = (particles.positions[i], particles.radii[i]);
+                if r > 0.0 && index.ball_reaches(x, r) {
+                    index.for_each_inside_from(
+                        index.host_entry(particles.cells[i]),
+                        x,
+                        r,
+                        |c, d| {
+                            let exact = d <= EXACT_HIT_FRACTION * r;
+                            let w = if exact { 0.0 } else { 1.0 / d };
+                            for (sum, field) in sums.iter_mut().zip(fields) {
+                                add_to_partial(sum, exact, w, field[c]);
+                            }
+                        },
+                    );
+                }
+                for ((sum, field), out) in sums.iter().zip(fields).zip(outs.iter_mut()) {
+                    out[i] = value_from_partial(sum, field, host, i)?;
+                }
+            }
+        }
+        Ok(())
+    }
+}
+
+/// Fields that [`SizeWeighted::interpolate_vectors`] sums in one search (a coupling step has at
+/// most three: U, grad p, Du/Dt).
+pub const FIELDS_PER_SEARCH: usize = 3;
+
+/// Eq 17 from one particle's partial sums `s` (summed over the ranks): the exact hits' mean,
+/// else the inverse-distance mean, else the host cell's value.
+///
+/// # Errors
+/// [`CouplingError::NonFinite`] for particle `i` if the result is not finite.
+#[inline]
+fn value_from_partial(
+    s: &[f64; PARTIAL_WIDTH],
+    field: &[[f64; 3]],
+    host: usize,
+    i: usize,
+) -> Result<[f64; 3]> {
+    let v = if s[4] > 0.0 {
+        [s[5] / s[4], s[6] / s[4], s[7] / s[4]]
+    } else if s[0] > 0.0 {
+        [s[1] / s[0], s[2] / s[0], s[3] / s[0]]
+    } else {
+        field[host]
+    };
+    if v.iter().all(|c| c.is_finite()) {
+        Ok(v)
+    } else {
+        Err(CouplingError::NonFinite {
+            what: "partial",
+            index: i,
+        })
     }
 }
 

@@ -192,11 +192,16 @@ mod tests {
         }
     }
 
+    /// A 6 x 5 x 4 box of 1 cm cells and its centre index.
+    fn small_mesh() -> (BoxMesh, CellCentreIndex) {
+        let mesh = BoxMesh::new(6, 5, 4, 0.01);
+        let index = CellCentreIndex::new(&mesh.centres).unwrap();
+        (mesh, index)
+    }
+
     #[test]
     fn several_fields_at_once_give_each_field_alone_bitwise() {
-        let h = 0.01;
-        let mesh = BoxMesh::new(6, 5, 4, h);
-        let index = CellCentreIndex::new(&mesh.centres).unwrap();
+        let (mesh, index) = small_mesh();
         let positions = [
             [0.031, 0.022, 0.017],
             [0.025, 0.025, 0.025], // on a cell centre
@@ -245,6 +250,62 @@ mod tests {
         let mut two: Vec<&mut [[f64; 3]]> =
             outs.iter_mut().take(2).map(Vec::as_mut_slice).collect();
         assert!(SizeWeighted::finish_vectors(&view, &index, &refs, &together, &mut two).is_err());
+    }
+
+    /// The serial one-pass form gives the values of the two-step form (partial sums, then
+    /// finish) to the bit, for one to four fields (four take two searches), with the exact-hit,
+    /// weighted, host-fallback and off-rank branches; and refuses bad input before writing.
+    #[test]
+    fn one_pass_gives_the_two_step_values_bitwise() {
+        let (mesh, index) = small_mesh();
+        let positions = [
+            [0.031, 0.022, 0.017],
+            [0.025, 0.025, 0.025], // on a cell centre
+            [0.012, 0.031, 0.02],  // a small sphere holding no centre: the host value
+            [0.5, 0.5, 0.5],       // off this rank
+            [0.041, 0.011, 0.033],
+        ];
+        let radii = [0.014, 0.012, 0.001, 0.01, 0.003];
+        let cells = [0, 1, 2, -1, 3];
+        let view = ParticleView::new(&positions, &positions, &radii, &cells).unwrap();
+        let n = positions.len();
+        let fields = [
+            field(&mesh),
+            mesh.centres.clone(),
+            vec![[1.0, -2.0, 0.5]; mesh.centres.len()],
+            mesh.centres.iter().map(|x| [x[1], x[2], x[0]]).collect(),
+        ];
+        let bits = |v: &[[f64; 3]]| v.iter().flatten().map(|x| x.to_bits()).collect::<Vec<_>>();
+        for k in 1..=fields.len() {
+            let refs: Vec<&[[f64; 3]]> = fields[..k].iter().map(Vec::as_slice).collect();
+            let mut partial = vec![[0.0; PARTIAL_WIDTH]; n * k];
+            SizeWeightedStencil::new()
+                .partial_sums_vectors(&view, &index, &refs, &mut partial)
+                .unwrap();
+            let mut two_step = vec![vec![[7.0; 3]; n]; k];
+            let mut outs: Vec<&mut [[f64; 3]]> =
+                two_step.iter_mut().map(Vec::as_mut_slice).collect();
+            SizeWeighted::finish_vectors(&view, &index, &refs, &partial, &mut outs).unwrap();
+            let mut one_pass = vec![vec![[9.0; 3]; n]; k];
+            let mut outs: Vec<&mut [[f64; 3]]> =
+                one_pass.iter_mut().map(Vec::as_mut_slice).collect();
+            SizeWeighted::interpolate_vectors(&view, &index, &refs, &mut outs).unwrap();
+            for j in 0..k {
+                assert_eq!(
+                    bits(&one_pass[j]),
+                    bits(&two_step[j]),
+                    "{k} fields, field {j}"
+                );
+            }
+            assert_eq!(one_pass[0][2], fields[0][2], "the host value");
+            assert_eq!(one_pass[0][3], [0.0; 3], "off this rank");
+        }
+        let mut bad = field(&mesh);
+        bad[3][1] = f64::INFINITY;
+        let mut out = vec![[9.0; 3]; n];
+        let refs = [bad.as_slice()];
+        assert!(SizeWeighted::interpolate_vectors(&view, &index, &refs, &mut [&mut out]).is_err());
+        assert_eq!(out, vec![[9.0; 3]; n], "nothing written");
     }
 
     #[test]

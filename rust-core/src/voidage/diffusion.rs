@@ -886,12 +886,24 @@ fn spread(
                 break;
             }
             let v = v as i32;
-            for c in 0..n_cells {
-                if reach[c] == v {
-                    for &other in adjacency.neighbours_of(c) {
-                        let other = other as usize;
-                        if reach[other] < v - 1 {
-                            raise(other, v - 1, reach, &mut uncovered);
+            // Blocks without a cell at level v are skipped after one branch-free compare of
+            // their entries (the cells raised below get v - 1, so the blocks' test stays exact).
+            const BLOCK: usize = 16;
+            for start in (0..n_cells).step_by(BLOCK) {
+                let end = (start + BLOCK).min(n_cells);
+                if !reach[start..end]
+                    .iter()
+                    .fold(false, |any, &r| any | (r == v))
+                {
+                    continue;
+                }
+                for c in start..end {
+                    if reach[c] == v {
+                        for &other in adjacency.neighbours_of(c) {
+                            let other = other as usize;
+                            if reach[other] < v - 1 {
+                                raise(other, v - 1, reach, &mut uncovered);
+                            }
                         }
                     }
                 }
