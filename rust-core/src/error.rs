@@ -194,7 +194,7 @@ pub(crate) fn check_len(what: &'static str, expected: usize, found: usize) -> Re
 
 /// Checks that every entry of a scalar slice is finite.
 pub(crate) fn check_finite(what: &'static str, values: &[f64]) -> Result<()> {
-    match values.iter().position(|v| !v.is_finite()) {
+    match first_non_finite(values) {
         None => Ok(()),
         Some(index) => Err(CouplingError::NonFinite { what, index }),
     }
@@ -202,10 +202,36 @@ pub(crate) fn check_finite(what: &'static str, values: &[f64]) -> Result<()> {
 
 /// Checks that every component of a vector slice is finite.
 pub(crate) fn check_finite3(what: &'static str, values: &[[f64; 3]]) -> Result<()> {
-    match values.iter().position(|v| !v.iter().all(|c| c.is_finite())) {
+    match first_non_finite(values.as_flattened()) {
         None => Ok(()),
-        Some(index) => Err(CouplingError::NonFinite { what, index }),
+        Some(index) => Err(CouplingError::NonFinite {
+            what,
+            index: index / 3,
+        }),
     }
+}
+
+/// Index of the first NaN or infinity. The fields of every coupling step pass through here, so
+/// the common case, all finite, is tested a block at a time: a flag OR-ed over the block's
+/// exponent tests has no early exit and is vectorised, where a search stops at each value.
+fn first_non_finite(values: &[f64]) -> Option<usize> {
+    const EXPONENT: u64 = 0x7ff0_0000_0000_0000; // all set: infinity or NaN
+    const BLOCK: usize = 64;
+    let mut blocks = values.chunks_exact(BLOCK);
+    let mut start = 0;
+    for block in &mut blocks {
+        if block
+            .iter()
+            .fold(false, |bad, v| bad | (v.to_bits() & EXPONENT == EXPONENT))
+        {
+            break;
+        }
+        start += BLOCK;
+    }
+    values[start..]
+        .iter()
+        .position(|v| !v.is_finite())
+        .map(|i| start + i)
 }
 
 /// Checks a scalar setting lies in the open interval `(lo, hi)`.
@@ -263,6 +289,33 @@ mod tests {
             Err(CouplingError::NonFinite {
                 what: "v",
                 index: 1
+            })
+        );
+        // Beyond the first blocks, in the last full block and in the remainder.
+        for (len, bad) in [(200, 130), (200, 127), (200, 199), (64, 0), (129, 128)] {
+            for value in [f64::NAN, f64::INFINITY, f64::NEG_INFINITY] {
+                let mut v = vec![1.5; len];
+                v[bad] = value;
+                v[(bad + 1) % len] = -2.0; // finite values of either sign around it
+                assert_eq!(
+                    check_finite("x", &v),
+                    Err(CouplingError::NonFinite {
+                        what: "x",
+                        index: bad
+                    }),
+                    "{len} values, {value} at {bad}"
+                );
+            }
+            assert_eq!(check_finite("x", &vec![f64::MAX; len]), Ok(()));
+        }
+        let mut v = vec![[0.0; 3]; 70];
+        v[44][2] = f64::NAN;
+        v[60][0] = f64::NAN;
+        assert_eq!(
+            check_finite3("v", &v),
+            Err(CouplingError::NonFinite {
+                what: "v",
+                index: 44
             })
         );
         assert!(check_len("a", 2, 2).is_ok());
