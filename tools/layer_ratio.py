@@ -5,7 +5,7 @@ host whose speed drifts by tens of percent between consecutive runs (which seque
 tools/profile_cases.py, cannot separate from the models). Each pair is run twice, with the start
 order swapped.
 
-    /usr/bin/python3 tools/layer_ratio.py [--only bed,binary] [--binary-end-time 0.3]
+    /usr/bin/python3 tools/layer_ratio.py [--only bed,binary,sphere2] [--binary-end-time 0.3]
                                           [--keep DIR] [--update docs/performance.md]
 
 Per run the mean coupling layer (locate + voidage + interpolation + force models + exchange +
@@ -13,7 +13,10 @@ diagnostics, ms per step after the first 10; tools/case_profile.py) and the flui
 pair the ratio of the layers, and the same ratio with each layer divided by its own run's fluid
 stage (the fluid solve does the same work with either model, so it measures the run's speed).
 The runs are the tutorials with the settings of tools/profile_cases.py (`diffusion`: the model
-reference's recommended settings, + sizeWeighted).
+reference's recommended settings, + sizeWeighted). `sphere2` is the d/dx = 2 settling sphere of
+tools/sphere_comparison.py (one particle, 40 368 cells, 280 steps; `centre` + cellValue against
+its d/dx > 1 `diffusion` settings, smoothExchange on), the one coupled scene here at the d/dx of
+issue 5's target.
 """
 import os
 import sys
@@ -24,19 +27,37 @@ ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 sys.path.insert(0, os.path.join(ROOT, "tools"))
 import case_profile  # noqa: E402
 import profile_cases  # noqa: E402
+import sphere_comparison  # noqa: E402
 
 BEGIN, END = "<!-- layer-ratio:begin -->", "<!-- layer-ratio:end -->"
-NAMES = {"bed": "fluidisedBed --short", "binary": "binarySegregation --ci"}
+NAMES = {"bed": "fluidisedBed --short", "binary": "binarySegregation --ci",
+         "sphere2": "settlingSphere, d/dx = 2"}
+
+
+def run_sphere2(model, folder, base):
+    """The d/dx = 2 settling sphere with `model`'s settings; returns its CFD folder."""
+    r = sphere_comparison.run_case(folder, base, 2.0, model, *sphere_comparison.MODELS[model])
+    if r["status"] != "completed":
+        raise RuntimeError(f"{r['label']}: {r['status']}: {r.get('message', '')}")
+    return os.path.join(r["case"], "CFD")
 
 
 def pair(case, order, folder, binary_end):
     """Runs the two models of `case` at once (started in `order`); returns their stage means."""
     os.makedirs(folder, exist_ok=True)
-    threads, failures = [], []
+    threads, failures, cfd = [], [], {}
+    base = None
+    if case == "sphere2":
+        base = sphere_comparison.Base(folder)
+        base.get()  # the tutorial base both runs copy, built before they start
 
     def run(model):
         try:
-            profile_cases.run(case, model, 1, os.path.join(folder, model), binary_end)
+            if case == "sphere2":
+                cfd[model] = run_sphere2(model, os.path.join(folder, model), base)
+            else:
+                profile_cases.run(case, model, 1, os.path.join(folder, model), binary_end)
+                cfd[model] = os.path.join(folder, model, "CFD")
         except BaseException as e:  # noqa: BLE001 (reported below, after both runs end)
             failures.append(f"{model}: {e!r}")
 
@@ -49,12 +70,11 @@ def pair(case, order, folder, binary_end):
         t.join()
     if failures:
         sys.exit(f"layer_ratio.py: {case} in {folder}: " + "; ".join(failures))
-    return {m: case_profile.stage_means(case_profile.rows(os.path.join(folder, m, "CFD"))[10:])
-            for m in order}
+    return {m: case_profile.stage_means(case_profile.rows(cfd[m])[10:]) for m in order}
 
 
 def main():
-    args, scratch = profile_cases.case_arguments(__doc__.split("\n")[0], "bed,binary",
+    args, scratch = profile_cases.case_arguments(__doc__.split("\n")[0], "bed,binary,sphere2",
                                                  "layer ratio")
     rows, start = [], time.time()
     for case in args.only.split(","):

@@ -545,6 +545,7 @@ impl DiffusionVoidage {
         )?;
         let substeps = run_diffusion(
             processor,
+            adjacency,
             halo,
             &self.gamma,
             plan,

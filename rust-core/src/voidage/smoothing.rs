@@ -183,10 +183,16 @@ pub struct DiffusionScratch {
     processor_gamma: Vec<f64>,
     /// Face layers from the non-zero cells (u32::MAX: beyond the reach of this call).
     depth: Vec<u32>,
-    /// Cells within reach, in the order found.
+    /// Cells within reach, in the order found (breadth first, so by depth).
     active_cells: Vec<u32>,
-    /// Internal faces with a cell within reach, sorted.
-    active_faces: Vec<u32>,
+    /// reach_end[d]: the number of `active_cells` within d face layers of the seeds.
+    reach_end: Vec<usize>,
+    /// The non-zero cells of the support, in cell order: of this call, and of the search that
+    /// found `active_cells`.
+    seeds: Vec<u32>,
+    reach_seeds: Vec<u32>,
+    /// Mesh and sub-steps that `active_cells` and `reach_end` were found for (`None`: stale).
+    reach_of: Option<(u64, u32)>,
     /// What the conductances, the diagonal and the local stability limit above were made from,
     /// so that a plan on the same mesh with the same Gamma (the common case from one coupling
     /// step to the next) reuses them.
@@ -230,9 +236,6 @@ impl DiffusionScratch {
         }
         if self.faces.len() != n_faces {
             self.faces.resize(n_faces, (0, 0, 0.0));
-        }
-        if self.depth.len() != n_cells {
-            self.depth.resize(n_cells, u32::MAX);
         }
         if self.processor_conductance.len() != n_processor {
             self.processor_conductance.resize(n_processor, 0.0);
@@ -340,7 +343,9 @@ pub(crate) fn diffuse(
         topology, processor, adjacency, halo, gamma, form, tau, min_steps, field, scratch,
     )?;
     let field = field.as_chunks_mut::<1>().0;
-    Ok(run_diffusion(processor, halo, gamma, plan, field, scratch))
+    Ok(run_diffusion(
+        processor, adjacency, halo, gamma, plan, field, scratch,
+    ))
 }
 
 /// Sub-step count and cell/face reach of one diffusion, set up in `scratch` by
@@ -659,6 +664,7 @@ fn update_conductances(
 /// all of them, which is what makes the four exchange fields of `smoothExchange` cheap.
 pub(crate) fn run_diffusion<const N: usize>(
     processor: &ProcessorFaces,
+    adjacency: Option<&CellFaces>,
     halo: &mut dyn Halo,
     gamma: &[f64],
     plan: DiffusionPlan,
@@ -685,7 +691,7 @@ pub(crate) fn run_diffusion<const N: usize>(
         processor_remote,
         processor_gamma,
         active_cells,
-        active_faces,
+        reach_end,
         ..
     } = scratch;
     let rate = rate[..N * n_cells].as_chunks_mut::<N>().0;
@@ -694,10 +700,15 @@ pub(crate) fn run_diffusion<const N: usize>(
     let processor_local = &mut processor_local[..N * n_processor];
     let processor_remote = &mut processor_remote[..N * n_processor];
     rate.fill([0.0; N]);
-    if local && paper {
+    let adjacency = adjacency.filter(|_| local);
+    if adjacency.is_some() && paper {
         weighted.fill([0.0; N]); // zero outside the reach, as the field there
     }
-    for _ in 0..steps {
+    for step in 0..steps {
+        // Local: at the start of sub-step `step` the field is zero beyond `step` layers of the
+        // seeds, so only the cells within `step + 1` layers (a prefix of the breadth-first
+        // list) can get a non-zero rate, and Gamma a is non-zero only within `step` layers.
+        let live = |layers: usize| &active_cells[..reach_end[layers.min(steps)]];
         // The face flux is k (s_N - s_P) with s = Gamma a (`paper`) or s = a.
         if paper {
             let scale = |w: &mut [f64; N], g: f64, a: &[f64; N]| {
@@ -705,8 +716,8 @@ pub(crate) fn run_diffusion<const N: usize>(
                     w[j] = g * a[j];
                 }
             };
-            if local {
-                for &c in active_cells.iter() {
+            if adjacency.is_some() {
+                for &c in live(step) {
                     let c = c as usize;
                     scale(&mut weighted[c], gamma[c], &field[c]);
                 }
@@ -717,14 +728,11 @@ pub(crate) fn run_diffusion<const N: usize>(
             }
         }
         let source: &[[f64; N]] = if paper { weighted } else { field };
-        if local {
-            add_face_fluxes(
-                active_faces.iter().map(|&f| faces[f as usize]),
-                source,
-                rate,
-            );
-        } else {
-            add_face_fluxes(faces.iter().copied(), source, rate);
+        match adjacency {
+            Some(adjacency) => {
+                gather_face_fluxes(live(step + 1), adjacency, faces, source, rate);
+            }
+            None => add_face_fluxes(faces.iter().copied(), source, rate),
         }
         // Collective: called on every rank, with or without processor faces.
         #[allow(clippy::needless_range_loop)] // j is the component, of the cells and the buffers
@@ -756,8 +764,8 @@ pub(crate) fn run_diffusion<const N: usize>(
                 r[j] = 0.0;
             }
         };
-        if local {
-            for &c in active_cells.iter() {
+        if adjacency.is_some() {
+            for &c in live(step + 1) {
                 let c = c as usize;
                 update(&mut field[c], &mut rate[c], step_over_volume[c]);
             }
@@ -803,9 +811,39 @@ fn add_face_fluxes<const N: usize>(
     }
 }
 
-/// Marks the cells within `steps` face layers of the non-zero cells and of the processor-face
-/// cells (breadth-first over `adjacency`) and lists the internal faces touching them, sorted.
-/// Returns `false` (use the whole mesh) when more than half of the cells are within reach.
+/// The rates of `cells` alone, each summed over its own faces in face order: rate_c +=
+/// k (s_other - s_c) per face. That is bitwise the sweep's [`add_face_fluxes`], which adds
+/// k (s_N - s_P) at the owner and subtracts it at the neighbour: x - y is exactly -(y - x) and
+/// k (-x) exactly -(k x), and a sum that starts at +0 never becomes -0, so the only difference,
+/// the sign of a zero flux, cannot show. Each cell's faces come in face order, as in the sweep,
+/// so each rate has the sweep's bits, while the cells left out cost nothing.
+#[inline]
+fn gather_face_fluxes<const N: usize>(
+    cells: &[u32],
+    adjacency: &CellFaces,
+    faces: &[(u32, u32, f64)],
+    source: &[[f64; N]],
+    rate: &mut [[f64; N]],
+) {
+    for &c in cells {
+        let c = c as usize;
+        let own = source[c];
+        let mut r = [0.0; N];
+        for (&f, &other) in adjacency.of(c).iter().zip(adjacency.neighbours_of(c)) {
+            let k = faces[f as usize].2;
+            let across = source[other as usize];
+            for j in 0..N {
+                r[j] += k * (across[j] - own[j]);
+            }
+        }
+        rate[c] = r;
+    }
+}
+
+/// Lists the cells within `steps` face layers of the non-zero cells and of the processor-face
+/// cells (breadth first over `adjacency`, so in order of depth) and how many are within each
+/// number of layers. Returns `false` (use the whole mesh) when more than half of the cells are
+/// within reach.
 fn reach_of_support(
     adjacency: &CellFaces,
     topology: &MeshTopology,
@@ -820,34 +858,60 @@ fn reach_of_support(
     let DiffusionScratch {
         depth,
         active_cells,
-        active_faces,
+        reach_end,
+        seeds,
+        reach_seeds,
+        reach_of,
         ..
     } = scratch;
     // A dense field reaches most of the mesh anyway: skip the search (results are the same).
-    let nonzero = field.iter().filter(|&&a| a != 0.0).count() + processor.len();
-    if nonzero.saturating_mul(2 * steps as usize + 1) > n_cells {
-        return false;
+    let most_seeds = n_cells / (2 * steps as usize + 1);
+    seeds.clear();
+    for (c, &a) in field.iter().enumerate() {
+        if a != 0.0 {
+            if seeds.len() + processor.len() >= most_seeds {
+                *reach_of = None;
+                return false;
+            }
+            seeds.push(c as u32);
+        }
     }
-    depth.fill(u32::MAX);
+    // The same seeds as the last search on this mesh (a particle that stays in its cell): the
+    // same reach.
+    let key = (adjacency.id(), steps);
+    if *reach_of == Some(key) && seeds == reach_seeds {
+        return true;
+    }
+    *reach_of = None;
+    reach_seeds.clone_from(seeds);
+    // `depth` is u32::MAX everywhere but at the cells listed by the previous search.
+    if depth.len() != n_cells {
+        depth.clear();
+        depth.resize(n_cells, u32::MAX);
+    } else {
+        for &c in active_cells.iter() {
+            depth[c as usize] = u32::MAX;
+        }
+    }
     active_cells.clear();
-    active_faces.clear();
-    let seeds = field
+    let seeds = seeds
         .iter()
-        .enumerate()
-        .filter(|(_, &a)| a != 0.0)
-        .map(|(c, _)| c)
+        .map(|&c| c as usize)
         .chain(processor.cells.iter().map(|&c| c as usize));
+    let mut too_many = false;
     for c in seeds {
         if depth[c] != 0 {
             depth[c] = 0;
             active_cells.push(c as u32);
             if active_cells.len() > limit {
-                return false;
+                too_many = true;
+                break;
             }
         }
     }
+    // Breadth first: the list is in order of depth.
     let mut head = 0;
-    while head < active_cells.len() {
+    while head < active_cells.len() && !too_many {
         let c = active_cells[head] as usize;
         head += 1;
         let d = depth[c];
@@ -860,24 +924,25 @@ fn reach_of_support(
                 depth[other] = d + 1;
                 active_cells.push(other as u32);
                 if active_cells.len() > limit {
-                    return false;
+                    too_many = true;
+                    break;
                 }
             }
         }
     }
-    for &c in active_cells.iter() {
-        let c = c as usize;
-        for &f in adjacency.of(c) {
-            let fu = f as usize;
-            let (o, n) = (topology.owner[fu] as usize, topology.neighbour[fu] as usize);
-            let other = if o == c { n } else { o };
-            // Each face once: by its owner, or by the only end within reach.
-            if o == c || depth[other] == u32::MAX {
-                active_faces.push(f);
-            }
-        }
+    if too_many {
+        return false;
     }
-    active_faces.sort_unstable();
+    // reach_end[d]: how many listed cells are within d layers.
+    reach_end.clear();
+    reach_end.resize(steps as usize + 1, 0);
+    for &c in active_cells.iter() {
+        reach_end[depth[c as usize] as usize] += 1;
+    }
+    for d in 1..reach_end.len() {
+        reach_end[d] += reach_end[d - 1];
+    }
+    *reach_of = Some(key);
     true
 }
 
