@@ -193,6 +193,15 @@ pub struct DiffusionScratch {
     reach_seeds: Vec<u32>,
     /// Mesh and sub-steps that `active_cells` and `reach_end` were found for (`None`: stale).
     reach_of: Option<(u64, u32)>,
+    /// Counts the searches that changed `active_cells`, and the changes of `faces`' conductances.
+    reach_version: u64,
+    conductance_version: u64,
+    /// The face rows of `active_cells`, in their order: per entry the cell across and the
+    /// conductance, packed so that the local sub-steps read them in sequence rather than through
+    /// the mesh-wide face list; made for `rows_of` = (reach_version, conductance_version).
+    row_start: Vec<usize>,
+    row_entries: Vec<(u32, f64)>,
+    rows_of: Option<(u64, u64)>,
     /// What the conductances, the diagonal and the local stability limit above were made from,
     /// so that a plan on the same mesh with the same Gamma (the common case from one coupling
     /// step to the next) reuses them.
@@ -525,6 +534,7 @@ fn conductances(
     {
         *limit = cell_limit(d, v);
     }
+    scratch.conductance_version += 1;
     smallest(&scratch.cell_limit)
 }
 
@@ -579,6 +589,7 @@ fn update_conductances(
         changed_cells,
         touched,
         cell_limit: limits,
+        conductance_version,
         ..
     } = scratch;
     changed_cells.clear();
@@ -652,6 +663,7 @@ fn update_conductances(
         limits[c] = cell_limit(diagonal[c], topology.cell_volumes[c]);
         touched[c] = false;
     }
+    *conductance_version += 1;
     Some(smallest(limits))
 }
 
@@ -692,15 +704,27 @@ pub(crate) fn run_diffusion<const N: usize>(
         processor_gamma,
         active_cells,
         reach_end,
+        reach_version,
+        conductance_version,
+        row_start,
+        row_entries,
+        rows_of,
         ..
     } = scratch;
+    let adjacency = adjacency.filter(|_| local);
+    if let Some(adjacency) = adjacency {
+        let version = (*reach_version, *conductance_version);
+        if *rows_of != Some(version) {
+            pack_rows(adjacency, faces, active_cells, row_start, row_entries);
+            *rows_of = Some(version);
+        }
+    }
     let rate = rate[..N * n_cells].as_chunks_mut::<N>().0;
     let weighted = weighted[..N * n_cells].as_chunks_mut::<N>().0;
     // Component-major: the halo exchanges one component at a time.
     let processor_local = &mut processor_local[..N * n_processor];
     let processor_remote = &mut processor_remote[..N * n_processor];
     rate.fill([0.0; N]);
-    let adjacency = adjacency.filter(|_| local);
     if adjacency.is_some() && paper {
         weighted.fill([0.0; N]); // zero outside the reach, as the field there
     }
@@ -728,11 +752,10 @@ pub(crate) fn run_diffusion<const N: usize>(
             }
         }
         let source: &[[f64; N]] = if paper { weighted } else { field };
-        match adjacency {
-            Some(adjacency) => {
-                gather_face_fluxes(live(step + 1), adjacency, faces, source, rate);
-            }
-            None => add_face_fluxes(faces.iter().copied(), source, rate),
+        if adjacency.is_some() {
+            gather_face_fluxes(live(step + 1), row_start, row_entries, source, rate);
+        } else {
+            add_face_fluxes(faces.iter().copied(), source, rate);
         }
         // Collective: called on every rank, with or without processor faces.
         #[allow(clippy::needless_range_loop)] // j is the component, of the cells and the buffers
@@ -820,23 +843,43 @@ fn add_face_fluxes<const N: usize>(
 #[inline]
 fn gather_face_fluxes<const N: usize>(
     cells: &[u32],
-    adjacency: &CellFaces,
-    faces: &[(u32, u32, f64)],
+    row_start: &[usize],
+    row_entries: &[(u32, f64)],
     source: &[[f64; N]],
     rate: &mut [[f64; N]],
 ) {
-    for &c in cells {
+    for (i, &c) in cells.iter().enumerate() {
         let c = c as usize;
         let own = source[c];
         let mut r = [0.0; N];
-        for (&f, &other) in adjacency.of(c).iter().zip(adjacency.neighbours_of(c)) {
-            let k = faces[f as usize].2;
+        for &(other, k) in &row_entries[row_start[i]..row_start[i + 1]] {
             let across = source[other as usize];
             for j in 0..N {
                 r[j] += k * (across[j] - own[j]);
             }
         }
         rate[c] = r;
+    }
+}
+
+/// The face rows of `cells` ([`DiffusionScratch::row_entries`]): per face of each, in face
+/// order, the cell across and the face's conductance.
+fn pack_rows(
+    adjacency: &CellFaces,
+    faces: &[(u32, u32, f64)],
+    cells: &[u32],
+    row_start: &mut Vec<usize>,
+    row_entries: &mut Vec<(u32, f64)>,
+) {
+    row_start.clear();
+    row_entries.clear();
+    row_start.push(0);
+    for &c in cells {
+        let c = c as usize;
+        for (&f, &other) in adjacency.of(c).iter().zip(adjacency.neighbours_of(c)) {
+            row_entries.push((other, faces[f as usize].2));
+        }
+        row_start.push(row_entries.len());
     }
 }
 
@@ -862,6 +905,7 @@ fn reach_of_support(
         seeds,
         reach_seeds,
         reach_of,
+        reach_version,
         ..
     } = scratch;
     // A dense field reaches most of the mesh anyway: skip the search (results are the same).
@@ -883,6 +927,7 @@ fn reach_of_support(
         return true;
     }
     *reach_of = None;
+    *reach_version += 1;
     reach_seeds.clone_from(seeds);
     // `depth` is u32::MAX everywhere but at the cells listed by the previous search.
     if depth.len() != n_cells {
@@ -1171,6 +1216,69 @@ mod tests {
                         "{label}, round {round}"
                     );
                 }
+            }
+        }
+    }
+
+    /// The narrow band kept from call to call (its reach, and the packed face rows) follows
+    /// every change: the same support and Gamma, Gamma changed in a few cells, the support moved
+    /// by one cell, and both; each call gives a fresh scratch's field to the bit.
+    #[test]
+    fn kept_narrow_band_follows_support_and_gamma() {
+        use super::super::halo::DiffusionMesh;
+        let m = BoxMesh::new(30, 30, 30, 0.01);
+        let topo = m.topology();
+        let n = m.volumes.len();
+        let mesh = DiffusionMesh::new(&topo, &ProcessorFaces::default()).unwrap();
+        let cell = |i: usize, j: usize, k: usize| i + 30 * (j + 30 * k);
+        for form in [DiffusionForm::Paper, DiffusionForm::Conservative] {
+            let mut kept = DiffusionScratch::new();
+            let mut gamma = vec![1.0; n];
+            for (round, (seed, flip)) in [
+                (15, None),
+                (15, None),
+                (15, Some(14)),
+                (16, None),
+                (17, Some(16)),
+            ]
+            .into_iter()
+            .enumerate()
+            {
+                if let Some(i) = flip {
+                    for j in 13..17 {
+                        gamma[cell(i, j, 15)] = 1e-3;
+                    }
+                }
+                let mut start = vec![0.0; n];
+                start[cell(seed, 15, 15)] = 0.4;
+                start[cell(seed, 16, 15)] = 0.2;
+                let (mut a, mut b) = (start.clone(), start);
+                let run = |field: &mut [f64], scratch: &mut DiffusionScratch| {
+                    let plan = diffuse(
+                        &mesh.topology(),
+                        &mesh.processor(),
+                        Some(mesh.adjacency()),
+                        &mut SerialHalo,
+                        &gamma,
+                        form,
+                        2e-4,
+                        1,
+                        field,
+                        scratch,
+                    );
+                    plan.unwrap()
+                };
+                let steps = run(&mut a, &mut kept);
+                assert_eq!(steps, run(&mut b, &mut DiffusionScratch::new()));
+                assert!(
+                    kept.rows_of.is_some(),
+                    "round {round}: the narrow band is used"
+                );
+                assert!(
+                    a.iter().zip(&b).all(|(x, y)| x.to_bits() == y.to_bits()),
+                    "{form:?}, round {round}"
+                );
+                assert!(a.iter().filter(|&&x| x > 0.0).count() > 100);
             }
         }
     }
