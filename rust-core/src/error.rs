@@ -214,7 +214,7 @@ pub(crate) fn check_finite3(what: &'static str, values: &[[f64; 3]]) -> Result<(
 /// Index of the first NaN or infinity. The fields of every coupling step pass through here, so
 /// the common case, all finite, is tested a block at a time: a flag OR-ed over the block's
 /// exponent tests has no early exit and is vectorised, where a search stops at each value.
-fn first_non_finite(values: &[f64]) -> Option<usize> {
+pub(crate) fn first_non_finite(values: &[f64]) -> Option<usize> {
     const EXPONENT: u64 = 0x7ff0_0000_0000_0000; // all set: infinity or NaN
     const BLOCK: usize = 64;
     let mut blocks = values.chunks_exact(BLOCK);

@@ -10,7 +10,9 @@ pub use super::smoothing::{
     smooth_field, DiffusionForm, DiffusionScratch, MeshTopology, MAX_SUBSTEPS, STABILITY_SAFETY,
 };
 use super::VoidageReport;
-use crate::error::{check_finite, check_finite3, check_len, check_open, CouplingError, Result};
+use crate::error::{
+    check_finite, check_finite3, check_len, check_open, first_non_finite, CouplingError, Result,
+};
 use crate::particles::ParticleView;
 
 /// Gamma in cells where the field diffuses (near coarse particles).
@@ -557,17 +559,12 @@ impl DiffusionVoidage {
         }
         // Finite fields near the top of the f64 range can overflow in the face fluxes. Checked
         // after the last collective call, so that the other ranks are not left waiting.
-        if let Some(index) = ksl.iter().position(|k| !k.is_finite()) {
-            return Err(CouplingError::NonFinite { what: "ksl", index });
-        }
-        if let Some(index) = self
-            .exchange
-            .iter()
-            .position(|e| !e[1..].iter().all(|c| c.is_finite()))
-        {
+        check_finite("ksl", ksl)?;
+        // Ksl (e[0]) is finite: a non-finite entry is a momentum component.
+        if let Some(index) = first_non_finite(self.exchange.as_flattened()) {
             return Err(CouplingError::NonFinite {
                 what: "ksl us",
-                index,
+                index: index / 4,
             });
         }
         // No division where Ksl = 0: OpenFOAM traps the NaN of 0 / 0 (FOAM_SIGFPE).

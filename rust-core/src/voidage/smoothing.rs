@@ -169,7 +169,9 @@ impl DiffusionForm {
 /// mesh size changes and is reused otherwise.
 #[derive(Debug, Clone, Default)]
 pub struct DiffusionScratch {
+    /// Zero between calls (grown with zeros), unless `rate_dirty`.
     rate: Vec<f64>,
+    rate_dirty: bool,
     /// (owner, neighbour, conductance) of each internal face, packed for the sub-step loop.
     faces: Vec<(u32, u32, f64)>,
     /// dtau / V_c.
@@ -709,6 +711,7 @@ pub(crate) fn run_diffusion<const N: usize>(
         row_start,
         row_entries,
         rows_of,
+        rate_dirty,
         ..
     } = scratch;
     let adjacency = adjacency.filter(|_| local);
@@ -724,7 +727,12 @@ pub(crate) fn run_diffusion<const N: usize>(
     // Component-major: the halo exchanges one component at a time.
     let processor_local = &mut processor_local[..N * n_processor];
     let processor_remote = &mut processor_remote[..N * n_processor];
-    rate.fill([0.0; N]);
+    // Every sub-step leaves the rates it wrote at zero, so they are all zero between calls;
+    // only a call that stopped half-way (a panic) leaves work to do here.
+    if *rate_dirty {
+        rate.fill([0.0; N]);
+    }
+    *rate_dirty = true;
     if adjacency.is_some() && paper {
         weighted.fill([0.0; N]); // zero outside the reach, as the field there
     }
@@ -802,6 +810,7 @@ pub(crate) fn run_diffusion<const N: usize>(
             }
         }
     }
+    *rate_dirty = false;
     steps
 }
 
