@@ -460,7 +460,7 @@ impl DiffusionVoidage {
     /// # Errors
     /// As [`DiffusionVoidage::smooth_cell_field`]; [`CouplingError::InvalidValue`] for Ksl < 0;
     /// [`CouplingError::NonFinite`] (`ksl`, or `ksl us` for the momentum density) if a smoothed
-    /// field overflows (then `ksl` holds unspecified values and `us` is unchanged).
+    /// field overflows (then `ksl` and `us` are unchanged).
     pub fn smooth_exchange(
         &mut self,
         topology: &MeshTopology,
@@ -554,23 +554,22 @@ impl DiffusionVoidage {
             &mut self.exchange,
             &mut self.scratch,
         );
-        for (k, e) in ksl.iter_mut().zip(&self.exchange) {
-            *k = e[0];
-        }
         // Finite fields near the top of the f64 range can overflow in the face fluxes. Checked
         // after the last collective call, so that the other ranks are not left waiting.
-        check_finite("ksl", ksl)?;
-        // Ksl (e[0]) is finite: a non-finite entry is a momentum component.
         if let Some(index) = first_non_finite(self.exchange.as_flattened()) {
-            return Err(CouplingError::NonFinite {
-                what: "ksl us",
-                index: index / 4,
-            });
+            let cell = index / 4;
+            let what = if self.exchange[cell][0].is_finite() {
+                "ksl us"
+            } else {
+                "ksl"
+            };
+            return Err(CouplingError::NonFinite { what, index: cell });
         }
         // No division where Ksl = 0: OpenFOAM traps the NaN of 0 / 0 (FOAM_SIGFPE).
-        for ((u, &k), e) in us.iter_mut().zip(ksl.iter()).zip(&self.exchange) {
-            *u = if k > 0.0 {
-                let v = [e[1] / k, e[2] / k, e[3] / k];
+        for ((u, k), e) in us.iter_mut().zip(ksl.iter_mut()).zip(&self.exchange) {
+            *k = e[0];
+            *u = if e[0] > 0.0 {
+                let v = [e[1] / e[0], e[2] / e[0], e[3] / e[0]];
                 if v.iter().all(|c| c.is_finite()) {
                     v
                 } else {
