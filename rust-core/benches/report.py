@@ -149,17 +149,28 @@ def build(rows, doc_rel_target, spread=""):
     out("")
     loads = sorted({r.get("load_after", "").split(" ")[0] for r in rows if r.get("load_after")},
                    key=lambda s: float(s) if s else 0)
+    start = notes.get("load_start", "?").split(" ")[0]
+    busiest = max([float(x) for x in loads + [start] if x not in ("", "?")] or [0.0])
+    load = (f"the 1-minute load average was {start} at the start and between "
+            f"{loads[0] if loads else '?'} and {loads[-1] if loads else '?'} after individual "
+            f"benchmarks")
+    if busiest < 1.5:
+        load = (f"the host was otherwise idle ({load}: the bench's own thread and little else), "
+                f"though its speed drifts by tens of percent between runs; treat small "
+                f"differences as noise.")
+    else:
+        load = (f"the machine has only 2 cores and other work was running during the run "
+                f"({load}), so a kernel may have shared its core; expect a few 10 % of noise and "
+                f"treat small differences as noise.")
+    sources = {r.get("src_hash", "?") for r in rows}
+    edited = (" (the source tree changed between them; re-run for the current code)"
+              if len(sources) > 1 else "")
     out(f"**Machine and conditions.** {notes.get('cpu', '?')}, {notes.get('cores', '?')} cores, "
-        f"24 GiB ({caches()}); every kernel runs on one thread. The machine has only 2 cores and other work "
-        f"(other engineers' builds and tests) was running during the run: the 1-minute load "
-        f"average was {notes.get('load_start', '?').split(' ')[0]} at the start and between "
-        f"{loads[0] if loads else '?'} and {loads[-1] if loads else '?'} after individual "
-        f"benchmarks, so a kernel may have shared its core; expect a few 10 % of noise and treat "
-        f"small differences as noise. Sampling: 10 samples, 0.5 s warm-up, 2 s measurement per "
-        f"benchmark; the time is criterion's median per call (the `±` column is the half-width "
-        f"of the 95 % interval of the mean, relative). The `rust-core/src` hash of each "
-        f"invocation is listed below (the source tree was being edited; re-run for the "
-        f"current code). Max N {notes.get('max_n', '?')}. {spread}")
+        f"24 GiB ({caches()}); every kernel runs on one thread; {load} Sampling: 10 samples, "
+        f"0.5 s warm-up, 2 s measurement per benchmark; the time is criterion's median per call "
+        f"(the `±` column is the half-width of the 95 % interval of the mean, relative). The "
+        f"`rust-core/src` hash of each invocation is listed below{edited}. Max N "
+        f"{notes.get('max_n', '?')}. {spread}")
     out("")
     runs = {}
     for r in rows:
@@ -383,15 +394,18 @@ def findings(by, bw1, out):
             f"is a chain of dependent loads (bucket start, cell list, centre, value), "
             f"{sw['t'] / sw['np'] * 1e9:.0f} ns at 1e6/1e6 against "
             f"{sws['t'] / sws['np'] * 1e9:.0f} ns with the particles sorted by host cell "
-            f"({ratio(sw, sws)} faster sorted; {ratio(sw5, sws5)} at 1e5/1e5). Sorting the "
-            f"particles by cell (or a space-filling-curve order) once per coupling step, or "
-            f"storing the centres in bucket order inside `CellCentreIndex`, is the main "
-            f"optimisation left for the kernels; it is a change in `rust-core/src`.")
+            f"({ratio(sw, sws)} faster sorted; {ratio(sw5, sws5)} at 1e5/1e5). `CellCentreIndex` "
+            f"stores the centres in bucket order and starts each search from the host cell; "
+            f"sorting the particles by host cell once per coupling step was tried in the coupled "
+            f"solver and dropped (the scattered writes of the partial sums cost more than it "
+            f"saved, whole-case section).")
     if dp and p45:
         out(f"- **Diffusion** costs {ratio(dp, p45)} PCM at N_p = 1e4, N_c = 1e5 (bandwidth 1, "
-            f"7 sub-steps over the whole mesh); its cost follows N_c and the sub-step count, "
-            f"hardly N_p (exponent in the table below), so restricting it to a band of cells "
-            f"around the coarse particles (issue 5 item 3) is where its time can be saved.")
+            f"7 sub-steps over the whole mesh: the bench calls `compute` on a plain topology); its "
+            f"cost follows N_c and the sub-step count, hardly N_p (exponent in the table below). "
+            f"On the solver's own mesh (`compute_on`), when the particles are few, the sub-steps "
+            f"visit only the cells within their reach (the narrow band, whole-case section), so "
+            f"the cost follows the particles instead.")
     if div and p45:
         out(f"- **divided** costs {ratio(div, p45)} PCM at N_p = 1e4, N_c = 1e5 (29 scattered "
             f"shares per particle; the location of the satellite points by the caller is not "
