@@ -183,7 +183,7 @@ pub struct DiffusionScratch {
     processor_local: Vec<f64>,
     processor_remote: Vec<f64>,
     processor_gamma: Vec<f64>,
-    /// Face layers from the non-zero cells (u32::MAX: beyond the reach of this call).
+    /// Face layers from the non-zero cells (u32::MAX: beyond the reach of the last search).
     depth: Vec<u32>,
     /// Cells within reach, in the order found (breadth first, so by depth).
     active_cells: Vec<u32>,
@@ -332,11 +332,11 @@ pub fn smooth_field(
 /// result equals the serial one to round-off. Collective: every rank calls it with the same
 /// `tau` and `min_steps`.
 ///
-/// With `adjacency`, the sub-steps visit only the cells within `steps` face layers of the
-/// non-zero cells (and of the processor faces) and the faces between them, when those are fewer
-/// than half of the mesh: every other face carries exactly zero flux, so the result is the same
-/// bit for bit (the faces are visited in the same order), at a cost that follows the particles
-/// instead of the mesh.
+/// With `adjacency`, when fewer than half of the cells lie within `steps` face layers of the
+/// non-zero cells (and of the processor faces), sub-step k + 1 visits only the cells within
+/// k + 1 layers, each summing its own faces in face order: every other cell has exactly zero
+/// rate, so the result is the same bit for bit, at a cost that follows the particles instead of
+/// the mesh.
 #[allow(clippy::too_many_arguments)]
 pub(crate) fn diffuse(
     topology: &MeshTopology,
