@@ -21,8 +21,9 @@ use coupling_core::interpolation::{SizeWeightedStencil, PARTIAL_WIDTH};
 use coupling_core::particles::sphere_volume;
 use coupling_core::{
     cell_value_scalar, cell_value_vector, compute_forces, exchange_fields, fluid_momentum_source,
-    CellCentreIndex, CentreVoidage, DiffusionForm, DiffusionVoidage, DividedVoidage, ErgunWenYu,
-    FluidAtParticles, FluidProperties, ForceModel, ForceOutputs, SizeWeighted,
+    CellCentreIndex, CentreVoidage, DiffusionForm, DiffusionMesh, DiffusionVoidage, DividedVoidage,
+    ErgunWenYu, FluidAtParticles, FluidProperties, ForceModel, ForceOutputs, ProcessorFaces,
+    SerialHalo, SizeWeighted,
 };
 
 struct Counting;
@@ -160,6 +161,53 @@ fn voidage_models_allocate_nothing_per_step() {
     }
 }
 
+/// The solver's path: the owned mesh, with few coarse particles, so the sub-steps run in the
+/// narrow band (its reach, packed face rows and seeds are rebuilt as the particles move).
+#[test]
+fn narrow_band_diffusion_allocates_nothing_per_step() {
+    let mesh = BoxMesh::cubic([20, 20, 20], 0.01);
+    let nc = mesh.n_cells();
+    let mut rng = SplitMix64::new(3);
+    let clouds = [0, 1].map(|_| random_cloud(&mesh, 3, 0.5, 2.0, 1, &mut rng));
+    let owned = DiffusionMesh::new(&mesh.topology(), &ProcessorFaces::default()).unwrap();
+    let mut alpha = vec![0.0; nc];
+    let mut pa = vec![0.0; 3];
+    let (mut ksl, mut us) = (vec![0.0; nc], vec![[0.0; 3]; nc]);
+    for form in [DiffusionForm::Paper, DiffusionForm::Conservative] {
+        let mut model = DiffusionVoidage::new(0.3, 1.0, 0.2, 1, form).unwrap();
+        let mut step = |call: usize| {
+            let p = clouds[call % 2].view();
+            model
+                .compute_on(&p, &owned, &mut SerialHalo, &mut alpha, &mut pa)
+                .unwrap();
+            // Ksl where the particles are, as the exchange fields put it.
+            ksl.fill(0.0);
+            for &c in &clouds[call % 2].cells {
+                ksl[c as usize] = 10.0;
+            }
+            us.fill([0.1, 0.0, -0.2]);
+            model
+                .smooth_exchange_on(&owned, &mut SerialHalo, &mut ksl, &mut us)
+                .unwrap()
+        };
+        // Both clouds once, so that every buffer has grown to the larger of their bands.
+        step(1);
+        assert_steady_state_allocation_free(
+            &format!(
+                "DiffusionVoidage::compute_on + smooth_exchange_on ({})",
+                form.name()
+            ),
+            &mut step,
+        );
+        let cells_within_reach = alpha.iter().filter(|&&a| a < 1.0).count();
+        assert!(
+            cells_within_reach > 50 && cells_within_reach < nc / 2,
+            "{} cells reached: the band must be narrow and not empty",
+            cells_within_reach
+        );
+    }
+}
+
 #[test]
 fn interpolation_forces_exchange_and_diagnostics_allocate_nothing_per_step() {
     let s = scene();
@@ -224,6 +272,13 @@ fn interpolation_forces_exchange_and_diagnostics_allocate_nothing_per_step() {
     assert_steady_state_allocation_free("SizeWeighted::interpolate_vector", |call| {
         let p = s.clouds[call % 2].view();
         SizeWeighted::interpolate_vector(&p, &index, &u_cell, &mut u).unwrap()
+    });
+    let (mut u2, mut u3) = (vec![[0.0; 3]; n], vec![[0.0; 3]; n]);
+    assert_steady_state_allocation_free("SizeWeighted::interpolate_vectors", |call| {
+        let p = s.clouds[call % 2].view();
+        let fields = [u_cell.as_slice(), &grad_p_cell, &dudt_cell];
+        let mut outs = [u.as_mut_slice(), &mut u2, &mut u3];
+        SizeWeighted::interpolate_vectors(&p, &index, &fields, &mut outs).unwrap()
     });
     assert_steady_state_allocation_free("SizeWeighted::interpolate_scalar", |call| {
         let p = s.clouds[call % 2].view();
