@@ -91,11 +91,7 @@ void Foam::interpolationModels::sizeWeighted::interpolate
                 given[0], given[1], given[2], flatMutable(partial_)
             );
         });
-        if (Pstream::parRun())
-        {
-            Pstream::listCombineGather(partial_, plusEqOp<scalar>());
-            Pstream::listCombineScatter(partial_);
-        }
+        addOtherRanksSums(particles, k*width);
         checkedStep("sizeWeighted interpolation", [&]
         {
             model_->finish
@@ -105,5 +101,57 @@ void Foam::interpolationModels::sizeWeighted::interpolate
                 out[0].slice(), out[1].slice(), out[2].slice()
             );
         });
+    }
+}
+
+
+void Foam::interpolationModels::sizeWeighted::addOtherRanksSums
+(
+    const particleSlots& particles,
+    const label rowWidth
+)
+{
+    // A rank sends only the rows of the slots it does not host but whose sphere holds some of
+    // its centres (a non-zero sum); the host adds them to its own. The other slots' rows are
+    // zero there, so this is the full sum over the ranks at the cost of the particles near
+    // processor boundaries, not of every particle on every rank.
+    const label me = Pstream::myProcNo();
+    List<labelList> slotsOf(Pstream::nProcs());
+    List<scalarList> rowsOf(Pstream::nProcs());
+    DynamicList<label> slots;
+    DynamicList<scalar> rows;
+    for (label i = 0; i < particles.n; ++i)
+    {
+        if (particles.cells[i] >= 0) continue;
+        const SubList<scalar> row(partial_, rowWidth, i*rowWidth);
+        bool reached = false;
+        forAll(row, m)
+        {
+            reached = reached || row[m] != 0;
+        }
+        if (!reached) continue;
+        slots.append(i);
+        rows.append(row);
+    }
+    slotsOf[me].transfer(slots);
+    rowsOf[me].transfer(rows);
+    Pstream::gatherList(slotsOf);
+    Pstream::scatterList(slotsOf);
+    Pstream::gatherList(rowsOf);
+    Pstream::scatterList(rowsOf);
+    forAll(slotsOf, proc)
+    {
+        if (proc == me) continue;
+        const labelList& sent = slotsOf[proc];
+        const scalarList& sums = rowsOf[proc];
+        forAll(sent, j)
+        {
+            const label i = sent[j];
+            if (particles.cells[i] < 0) continue;
+            for (label m = 0; m < rowWidth; ++m)
+            {
+                partial_[i*rowWidth + m] += sums[j*rowWidth + m];
+            }
+        }
     }
 }

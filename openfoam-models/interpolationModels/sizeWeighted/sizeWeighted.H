@@ -13,10 +13,12 @@ Description
 
     Parallel: every rank sums over its own cell centres inside every
     particle's sphere (particles whose sphere misses the rank's bounding box
-    cost one box test), the sums are added over the ranks (one
-    listCombineGather/Scatter of 8 values per particle slot and field, for
-    all the fields of a step at once), and the host rank divides. Centres on the other side of a processor boundary are so
-    included exactly: -np N gives the serial values to round-off.
+    cost one box test); each rank then sends the sums of the slots it does
+    not host but reaches (near a processor boundary) to the others, for all
+    the fields of a step at once, and the host rank adds them and divides.
+    Centres on the other side of a processor boundary are so included
+    exactly: -np N gives the serial values to round-off. Serial runs take
+    the one-pass form (no partial sums stored).
 
 Usage
     \verbatim
@@ -46,6 +48,10 @@ class sizeWeighted
 
     //- Partial sums, size_weighted_partial_width() per slot
     scalarField partial_;
+
+    //- Adds to partial_ (rowWidth values per slot) the other ranks' sums
+    //  of the slots hosted here. Collective.
+    void addOtherRanksSums(const particleSlots& particles, label rowWidth);
 
 public:
 
