@@ -511,14 +511,7 @@ impl SizeWeighted {
         check_partial_inputs(particles, index, field, partial.len())?;
         for (i, out) in partial.iter_mut().enumerate() {
             *out = [0.0; PARTIAL_WIDTH];
-            let (x, r) = (particles.positions[i], particles.radii[i]);
-            if r <= 0.0 || !index.ball_reaches(x, r) {
-                continue;
-            }
-            index.for_each_inside_from(index.host_entry(particles.cells[i]), x, r, |c, d| {
-                let exact = d <= EXACT_HIT_FRACTION * r;
-                add_to_partial(out, exact, if exact { 0.0 } else { 1.0 / d }, field[c]);
-            });
+            add_centres_inside(particles, index, i, &[field], std::slice::from_mut(out));
         }
         Ok(())
     }
@@ -614,21 +607,7 @@ impl SizeWeighted {
                     continue;
                 };
                 let mut sums = [[0.0; PARTIAL_WIDTH]; FIELDS_PER_SEARCH];
-                let (x, r) = (particles.positions[i], particles.radii[i]);
-                if r > 0.0 && index.ball_reaches(x, r) {
-                    index.for_each_inside_from(
-                        index.host_entry(particles.cells[i]),
-                        x,
-                        r,
-                        |c, d| {
-                            let exact = d <= EXACT_HIT_FRACTION * r;
-                            let w = if exact { 0.0 } else { 1.0 / d };
-                            for (sum, field) in sums.iter_mut().zip(fields) {
-                                add_to_partial(sum, exact, w, field[c]);
-                            }
-                        },
-                    );
-                }
+                add_centres_inside(particles, index, i, fields, &mut sums);
                 for ((sum, field), out) in sums.iter().zip(fields).zip(outs.iter_mut()) {
                     out[i] = value_from_partial(sum, field, host, i)?;
                 }
@@ -669,6 +648,30 @@ fn value_from_partial(
             index: i,
         })
     }
+}
+
+/// Adds the centres inside particle `i`'s sphere to its partial sums `sums[j]` of `fields[j]`
+/// (nothing for an empty slot or a sphere that misses this rank's centres), in the search's
+/// order.
+#[inline]
+fn add_centres_inside(
+    particles: &ParticleView,
+    index: &CellCentreIndex,
+    i: usize,
+    fields: &[&[[f64; 3]]],
+    sums: &mut [[f64; PARTIAL_WIDTH]],
+) {
+    let (x, r) = (particles.positions[i], particles.radii[i]);
+    if r <= 0.0 || !index.ball_reaches(x, r) {
+        return;
+    }
+    index.for_each_inside_from(index.host_entry(particles.cells[i]), x, r, |c, d| {
+        let exact = d <= EXACT_HIT_FRACTION * r;
+        let w = if exact { 0.0 } else { 1.0 / d };
+        for (sum, field) in sums.iter_mut().zip(fields) {
+            add_to_partial(sum, exact, w, field[c]);
+        }
+    });
 }
 
 /// Adds one centre's value `u` to a particle's partial sums: to the exact-hit count and sum, or

@@ -415,13 +415,19 @@ pub(crate) fn plan_diffusion(
             && key.paper == paper
             && scratch.conductance_processor_gamma == scratch.processor_gamma
     });
+    // A kept mesh identity means an owned mesh, hence `adjacency`. Gamma unchanged: the kept
+    // conductances; changed in a few cells (the regions' edges moved with the particles): only
+    // the faces and diagonals around them are redone.
     let kept = match (same_mesh, adjacency) {
-        (Some(key), _) if scratch.conductance_gamma == gamma => Some(key.local_dtau_max),
-        // Gamma changed in a few cells (the regions' edges moved with the particles): only the
-        // faces and diagonals around them are redone.
-        (Some(_), Some(adjacency)) => {
-            update_conductances(topology, processor, adjacency, gamma, paper, scratch)
-        }
+        (Some(key), Some(adjacency)) => update_conductances(
+            topology,
+            processor,
+            adjacency,
+            gamma,
+            paper,
+            key.local_dtau_max,
+            scratch,
+        ),
         _ => None,
     };
     let local_dtau_max = match kept {
@@ -571,14 +577,16 @@ fn smallest(values: &[f64]) -> f64 {
 /// processor-face Gamma unchanged): the faces of the changed cells get new conductances, and the
 /// diagonal of every cell that one of them touches is summed anew over that cell's faces in
 /// face order, internal faces first, as the full pass does, so every value is the same to the
-/// bit. Returns the new stability limit, or `None` (nothing written) when so many cells changed
-/// that the full pass is cheaper.
+/// bit. Returns the new stability limit (`kept_limit`, the one of the held conductances, when
+/// no cell changed), or `None` (nothing written) when so many cells changed that the full pass
+/// is cheaper.
 fn update_conductances(
     topology: &MeshTopology,
     processor: &ProcessorFaces,
     adjacency: &CellFaces,
     gamma: &[f64],
     paper: bool,
+    kept_limit: f64,
     scratch: &mut DiffusionScratch,
 ) -> Option<f64> {
     let n_cells = topology.n_cells();
@@ -603,6 +611,9 @@ fn update_conductances(
             }
             changed_cells.push(c as u32);
         }
+    }
+    if changed_cells.is_empty() {
+        return Some(kept_limit);
     }
     let harmonic = |a: f64, b: f64| 2.0 * a * b / (a + b);
     if touched.len() != n_cells {
