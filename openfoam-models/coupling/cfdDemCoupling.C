@@ -421,19 +421,7 @@ void Foam::cfdDemCoupling::evolve
         );
     });
     fluidMomentum_ = vector(momentum[0], momentum[1], momentum[2]);
-    reduce(fluidMomentum_, sumOp<vector>());
-    reduce(voidTotals_.particle_volume, sumOp<scalar>());
-    reduce(voidTotals_.clipped_volume, sumOp<scalar>());
-    reduce(voidTotals_.max_solid_fraction, maxOp<scalar>());
-    for (int c = 0; c < 3; ++c)
-    {
-        reduce(forceTotals_.drag[c], sumOp<scalar>());
-        reduce(forceTotals_.total[c], sumOp<scalar>());
-        reduce(forceTotals_.exchanged[c], sumOp<scalar>());
-    }
-    label clippedCells = label(voidTotals_.clipped_cells);
-    reduce(clippedCells, sumOp<label>());
-    voidTotals_.clipped_cells = size_t(clippedCells);
+    sumOverRanks();
 
     const scalar exchangeDone = seconds(clock);
     times_.exchange = exchangeDone - forcesDone;
@@ -492,6 +480,43 @@ void Foam::cfdDemCoupling::evolve
     times_.forces = seconds(clock) - times_.dem - times_.locate - times_.voidage;
     times_.diagnostics = seconds(clock) - exchangeDone;
 
+}
+
+
+void Foam::cfdDemCoupling::sumOverRanks()
+{
+    if (!Pstream::parRun()) return;
+    // The step's totals in two reductions, not one per value: every reduction is a round trip
+    // through the ranks, and the first of a stage waits for the slowest rank. The sums go the
+    // way reduce(sumOp) takes them, so each total has the bits of its own reduction.
+    // The cell count travels as a scalar: exact below 2^53.
+    scalarList sums(15);
+    label n = 0;
+    for (int c = 0; c < 3; ++c) sums[n++] = fluidMomentum_[c];
+    for (int c = 0; c < 3; ++c)
+    {
+        sums[n++] = forceTotals_.drag[c];
+        sums[n++] = forceTotals_.total[c];
+        sums[n++] = forceTotals_.exchanged[c];
+    }
+    sums[n++] = voidTotals_.particle_volume;
+    sums[n++] = voidTotals_.clipped_volume;
+    sums[n++] = scalar(voidTotals_.clipped_cells);
+    Pstream::listCombineGather(sums, plusEqOp<scalar>());
+    Pstream::listCombineScatter(sums);
+    reduce(voidTotals_.max_solid_fraction, maxOp<scalar>());
+
+    n = 0;
+    for (int c = 0; c < 3; ++c) fluidMomentum_[c] = sums[n++];
+    for (int c = 0; c < 3; ++c)
+    {
+        forceTotals_.drag[c] = sums[n++];
+        forceTotals_.total[c] = sums[n++];
+        forceTotals_.exchanged[c] = sums[n++];
+    }
+    voidTotals_.particle_volume = sums[n++];
+    voidTotals_.clipped_volume = sums[n++];
+    voidTotals_.clipped_cells = size_t(sums[n++]);
 }
 
 

@@ -142,6 +142,8 @@ private:
     void locate(const particleSlots& slots);
     label findHostCell(const point& p, label previous) const;
     void writeRow();
+    //- The step's force, momentum and voidage totals summed (the peak: maxed) over the ranks
+    void sumOverRanks();
 
 public:
 

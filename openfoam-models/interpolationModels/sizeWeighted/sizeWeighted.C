@@ -115,11 +115,12 @@ void Foam::interpolationModels::sizeWeighted::addOtherRanksSums
     // its centres (a non-zero sum); the host adds them to its own. The other slots' rows are
     // zero there, so this is the full sum over the ranks at the cost of the particles near
     // processor boundaries, not of every particle on every rank.
+    // One list per rank, each reached slot as its index (exact in a scalar) and its row: one
+    // gatherList/scatterList, not one for the indices and one for the rows.
     const label me = Pstream::myProcNo();
-    List<labelList> slotsOf(Pstream::nProcs());
-    List<scalarList> rowsOf(Pstream::nProcs());
-    DynamicList<label> slots;
-    DynamicList<scalar> rows;
+    const label entryWidth = rowWidth + 1;
+    List<scalarList> sentOf(Pstream::nProcs());
+    DynamicList<scalar> sent;
     for (label i = 0; i < particles.n; ++i)
     {
         if (particles.cells[i] >= 0) continue;
@@ -130,27 +131,23 @@ void Foam::interpolationModels::sizeWeighted::addOtherRanksSums
             reached = reached || row[m] != 0;
         }
         if (!reached) continue;
-        slots.append(i);
-        rows.append(row);
+        sent.append(scalar(i));
+        sent.append(row);
     }
-    slotsOf[me].transfer(slots);
-    rowsOf[me].transfer(rows);
-    Pstream::gatherList(slotsOf);
-    Pstream::scatterList(slotsOf);
-    Pstream::gatherList(rowsOf);
-    Pstream::scatterList(rowsOf);
-    forAll(slotsOf, proc)
+    sentOf[me].transfer(sent);
+    Pstream::gatherList(sentOf);
+    Pstream::scatterList(sentOf);
+    forAll(sentOf, proc)
     {
         if (proc == me) continue;
-        const labelList& sent = slotsOf[proc];
-        const scalarList& sums = rowsOf[proc];
-        forAll(sent, j)
+        const scalarList& entries = sentOf[proc];
+        for (label e = 0; e + entryWidth <= entries.size(); e += entryWidth)
         {
-            const label i = sent[j];
+            const label i = label(entries[e]);
             if (particles.cells[i] < 0) continue;
             for (label m = 0; m < rowWidth; ++m)
             {
-                partial_[i*rowWidth + m] += sums[j*rowWidth + m];
+                partial_[i*rowWidth + m] += entries[e + 1 + m];
             }
         }
     }

@@ -4,7 +4,8 @@
 #include "surfaceFields.H"
 #include "processorFvPatch.H"
 #include "processorCyclicFvPatch.H"
-#include "calculatedFvPatchFields.H"
+#include "UIPstream.H"
+#include "UOPstream.H"
 #include "Pstream.H"
 #include "ops.H"
 
@@ -111,22 +112,10 @@ Foam::voidFractionModels::foamHaloExchange::foamHaloExchange(const fvMesh& mesh)
 :
     mesh_(mesh),
     patches_(diffusionPatches(mesh)),
-    field_
-    (
-        IOobject
-        (
-            "diffusionHalo",
-            mesh.time().timeName(),
-            mesh,
-            IOobject::NO_READ,
-            IOobject::NO_WRITE,
-            false
-        ),
-        mesh,
-        dimensionedScalar("zero", dimless, Zero),
-        calculatedFvPatchScalarField::typeName
-    )
-{}
+    nFaces_(0)
+{
+    for (const label patchi : patches_) nFaces_ += mesh.boundary()[patchi].size();
+}
 
 
 void Foam::voidFractionModels::foamHaloExchange::exchange
@@ -135,24 +124,58 @@ void Foam::voidFractionModels::foamHaloExchange::exchange
     rust::Slice<double> remote
 )
 {
-    if (!Pstream::parRun()) return;
-
-    scalarField& internal = field_.primitiveFieldRef();
-    label i = 0;
-    for (const label patchi : patches_)
+    if (!Pstream::parRun() || nFaces_ == 0) return;
+    if (local.size() % size_t(nFaces_) != 0 || remote.size() != local.size())
     {
-        const labelUList& fc = mesh_.boundary()[patchi].faceCells();
-        forAll(fc, k) internal[fc[k]] = local[i + k];
-        i += fc.size();
+        FatalErrorInFunction
+            << "halo exchange of " << local.size() << " values into " << remote.size()
+            << " for " << nFaces_ << " processor faces: expected whole blocks of the faces"
+            << abort(FatalError);
     }
-    // Every rank evaluates its processor patches: each receives the other side's cell values.
-    field_.correctBoundaryConditions();
-    i = 0;
+    const label nFields = label(local.size())/nFaces_;
+    sendBuffer_.setSize(label(local.size()));
+    receiveBuffer_.setSize(label(local.size()));
+
+    // One message per processor patch (per neighbour rank) with every field: the patch's
+    // faces of field 0, then of field 1, ... Face k of a processor patch is face k of its
+    // neighbour's, so the other side's block k is the cell across face k.
+    const label firstRequest = UPstream::nRequests();
+    label offset = 0;
     for (const label patchi : patches_)
     {
-        const fvPatchScalarField& pf = field_.boundaryField()[patchi];
-        forAll(pf, k) remote[i + k] = pf[k];
-        i += pf.size();
+        const processorFvPatch& patch = refCast<const processorFvPatch>(mesh_.boundary()[patchi]);
+        const label size = patch.size();
+        scalar* send = sendBuffer_.begin() + nFields*offset;
+        for (label j = 0; j < nFields; ++j)
+        {
+            for (label k = 0; k < size; ++k) send[j*size + k] = local[j*nFaces_ + offset + k];
+        }
+        const std::streamsize bytes = nFields*size*sizeof(scalar);
+        UIPstream::read
+        (
+            UPstream::commsTypes::nonBlocking, patch.neighbProcNo(),
+            reinterpret_cast<char*>(receiveBuffer_.begin() + nFields*offset), bytes,
+            patch.tag(), patch.comm()
+        );
+        UOPstream::write
+        (
+            UPstream::commsTypes::nonBlocking, patch.neighbProcNo(),
+            reinterpret_cast<const char*>(send), bytes, patch.tag(), patch.comm()
+        );
+        offset += size;
+    }
+    UPstream::waitRequests(firstRequest);
+
+    offset = 0;
+    for (const label patchi : patches_)
+    {
+        const label size = mesh_.boundary()[patchi].size();
+        const scalar* received = receiveBuffer_.cbegin() + nFields*offset;
+        for (label j = 0; j < nFields; ++j)
+        {
+            for (label k = 0; k < size; ++k) remote[j*nFaces_ + offset + k] = received[j*size + k];
+        }
+        offset += size;
     }
 }
 

@@ -37,8 +37,8 @@ Description
     |S_f|/|d_PN|), at least diffusionSteps sub-steps) over the internal
     faces; boundary faces carry no flux, so the particle volume is
     conserved to round-off. On a decomposed mesh the processor faces carry
-    flux too: one halo exchange per sub-step (processor patches of a scratch
-    volScalarField) and global reductions of the bandwidth, the Gamma
+    flux too: one halo exchange per sub-step (one non-blocking message per
+    processor patch carrying every field being diffused) and global reductions of the bandwidth, the Gamma
     regions and the stable step make -np N give the serial field to
     round-off. Cyclic patches carry no flux (in serial and parallel alike).
 
@@ -94,8 +94,12 @@ class foamHaloExchange
     //- Processor patches, in the order of the processor faces
     labelList patches_;
 
-    //- Scratch field whose processor patches do the exchange
-    volScalarField field_;
+    //- Number of faces on those patches
+    label nFaces_;
+
+    //- Per-patch message buffers of the exchange (all fields of a patch together)
+    List<scalar> sendBuffer_;
+    List<scalar> receiveBuffer_;
 
     //- Scratch for reduce_max_in_place
     List<scalar> list_;

@@ -20,6 +20,9 @@ use crate::voidage::MeshTopology;
 pub trait Halo {
     /// `local[i]` is this rank's value in the cell next to processor face `i` (the order of
     /// [`ProcessorFaces`]); writes into `remote[i]` the value of the cell on the other side.
+    /// Several fields go in one call as consecutive blocks of [`ProcessorFaces::len`] values
+    /// (`local[j n + i]`: field `j`, face `i`), so that each neighbour rank gets one message,
+    /// not one per field; `remote` has the same layout.
     fn exchange(&mut self, local: &[f64], remote: &mut [f64]);
     /// Largest `x` over all ranks.
     fn reduce_max(&mut self, x: f64) -> f64;

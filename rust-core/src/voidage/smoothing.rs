@@ -735,7 +735,7 @@ pub(crate) fn run_diffusion<const N: usize>(
     }
     let rate = rate[..N * n_cells].as_chunks_mut::<N>().0;
     let weighted = weighted[..N * n_cells].as_chunks_mut::<N>().0;
-    // Component-major: the halo exchanges one component at a time.
+    // Component-major: N blocks of the processor faces, exchanged in one call.
     let processor_local = &mut processor_local[..N * n_processor];
     let processor_remote = &mut processor_remote[..N * n_processor];
     // Every sub-step leaves the rates it wrote at zero, so they are all zero between calls;
@@ -776,18 +776,17 @@ pub(crate) fn run_diffusion<const N: usize>(
         } else {
             add_face_fluxes(faces.iter().copied(), source, rate);
         }
-        // Collective: called on every rank, with or without processor faces.
-        #[allow(clippy::needless_range_loop)] // j is the component, of the cells and the buffers
-        for j in 0..N {
-            let part = j * n_processor..(j + 1) * n_processor;
-            for (l, &c) in processor_local[part.clone()]
-                .iter_mut()
-                .zip(processor.cells)
-            {
+        // Collective: called on every rank, with or without processor faces; one message per
+        // neighbour rank for all N components.
+        for (j, part) in processor_local
+            .chunks_exact_mut(n_processor.max(1))
+            .enumerate()
+        {
+            for (l, &c) in part.iter_mut().zip(processor.cells) {
                 *l = field[c as usize][j];
             }
-            halo.exchange(&processor_local[part.clone()], &mut processor_remote[part]);
         }
+        halo.exchange(processor_local, processor_remote);
         for i in 0..n_processor {
             let p = processor.cells[i] as usize;
             let k = processor_conductance[i];
