@@ -8,12 +8,18 @@ Tolerances: the first step is the same computation up to the order of the MPI su
 second agrees to 1e-6 (the total force, a small difference of drag and pressure force, differs
 by 1.2e-4 at the third); later LIGGGHTS' contact sums, ordered differently on two ranks, let the particle paths drift
 apart as in any DEM run, so the diagnostics are compared as averages over the run (2 %), the
-group fronts to 1 mm."""
+group fronts to 1 mm.
+
+A third run splits the fluid mesh the other way (1 2 1, the plane y = 0) while LIGGGHTS keeps
+its 2 by 1 by 1 grid, so about half the particles sit in one rank's fluid cells and in the other
+rank's DEM: their forces, drag coefficients and fluid velocities reach LIGGGHTS only through the
+hand-over's exchange between the ranks (liggghtsCoupling::push). Its first step must agree with
+the serial run to round-off, its second to 2e-5 (the pressure solve on another partition)."""
 import subprocess
 
 import pytest
 
-from conftest import ROOT, coupling_rows
+from conftest import ROOT, SOLVER, coupling_rows, run
 
 END_TIME = "0.1"
 
@@ -31,6 +37,17 @@ def runs(tmp_path_factory):
         log = (case / "CFD" / "log.cfdDemPisoFoam").read_text()
         assert "\nEnd" in log, f"np {np}: the solver did not finish:\n{log[-3000:]}"
         out[np] = case / "CFD"
+    case = tmp_path_factory.mktemp("binary_np2_crossed")
+    run(["bash", str(ROOT / "tutorials" / "binarySegregation" / "Allrun"), "--run-dir", str(case),
+         "--ci", "--end-time", END_TIME, "--np", "2", "--prepare-only"], cwd=ROOT)
+    cfd = case / "CFD"
+    decompose = cfd / "system" / "decomposeParDict"
+    text = decompose.read_text()
+    assert "(2 1 1)" in text
+    decompose.write_text(text.replace("(2 1 1)", "(1 2 1)"))
+    run(["decomposePar", "-force"], cwd=cfd, timeout=300)
+    run(["mpirun", "-np", "2", str(SOLVER), "-parallel"], cwd=cfd, timeout=1200)
+    out["crossed"] = cfd
     return out
 
 
@@ -53,6 +70,25 @@ def test_the_first_steps_agree_to_round_off(runs):
         tolerance = 1e-9 if step == 0 else 1e-6
         for key in ("solidVolume", "fieldSolidVolume", "dragZ", "forceZ", "alphaMin"):
             assert b[key] == pytest.approx(a[key], rel=tolerance, abs=1e-15), (t, key)
+
+
+def test_crossed_fluid_and_dem_splits_hand_the_forces_over(runs):
+    # LIGGGHTS splits along x whatever the fluid mesh does: the splits do cross.
+    assert "2 by 1 by 1 MPI processor grid" in (runs["crossed"] / "log.liggghts").read_text()
+    serial, crossed = (by_time(coupling_rows(runs[n])) for n in (1, "crossed"))
+    assert sorted(serial) == sorted(crossed)
+    # The particles of step 1 have moved under the forces handed over at the start: with the
+    # rows from the other rank left out (checked), step 1's total drag is off by 7.5 %. Step 2
+    # (2e-5) also carries the pressure solve on another partition of the mesh, which converges
+    # to other round-off (measured 3.3e-6 in forceZ, the small difference of drag and pressure
+    # force).
+    for step, t in enumerate(sorted(serial)[:2]):
+        a, b = serial[t], crossed[t]
+        tolerance = 1e-9 if step == 0 else 2e-5
+        for key in ("solidVolume", "fieldSolidVolume", "dragZ", "forceZ", "alphaMin"):
+            assert b[key] == pytest.approx(a[key], rel=tolerance, abs=1e-15), (t, key)
+    for r in crossed.values():
+        assert r["nLost"] == 0
 
 
 def test_volume_is_held_on_both_ranks_every_step(runs):

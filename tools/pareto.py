@@ -9,9 +9,9 @@
    nu 2e-6, box 20 d wide; error = terminal velocity against Schiller-Naumann): `centre` and
    `divided` (+ cellValue), and `diffusion` (conservative form, smoothExchange yes) with
    bandwidth 1, 1.5, 2, 3 x diffusionSteps 1 (the minimum: the stability limit decides) and 20 x
-   interpolation cellValue and sizeWeighted; plus `diffusion` with only alphaMin given (the code's
-   defaults: bandwidth 1.5, form paper, smoothExchange no) and the recommended settings without
-   smoothExchange, both + sizeWeighted.
+   interpolation cellValue and sizeWeighted; plus `diffusion` with the code's earlier defaults
+   (bandwidth 1.5, form paper, smoothExchange no; the defaults are now the recommended settings)
+   and the recommended settings without smoothExchange, both + sizeWeighted.
 2. Fluidised bed, tutorials/fluidisedBed --short, d = 2 mm (d/dx = 0.58): centre, divided and
    diffusion as in tools/compare_voidage.py (its run_case); error = |u_mf - u_mf,Ergun| / u_mf,Ergun
    as reported by the tutorial's postprocess.py (`pass.umf_rel_error`). --no-bed skips it.
@@ -47,9 +47,9 @@ RECOMMENDED = dict(sc.DIFFUSION)
 
 
 RECOMMENDED_LABEL = "diffusion b 1.5, steps 1, sizeWeighted"
-DEFAULTS_LABEL = "diffusion code defaults (b 1.5, paper, no smoothExchange), sizeWeighted"
+DEFAULTS_LABEL = "diffusion earlier defaults (b 1.5, paper, no smoothExchange), sizeWeighted"
 MARKED = {RECOMMENDED_LABEL: "recommended in docs/models.md (tools/sphere_comparison.py)",
-          DEFAULTS_LABEL: "the code's defaults"}
+          DEFAULTS_LABEL: "the code's defaults until 17 Dec"}
 
 
 def sphere_variants():
@@ -63,7 +63,7 @@ def sphere_variants():
                 out.append((f"diffusion b {b:g}, steps {steps}, {interp}", f"diffusion {interp}", "diffusion",
                             props, interp))
     out.append((DEFAULTS_LABEL, "diffusion other",
-                "diffusion", {"alphaMin": 0.3}, "sizeWeighted"))
+                "diffusion", {"alphaMin": 0.3, "form": "paper", "smoothExchange": "no"}, "sizeWeighted"))
     out.append(("diffusion recommended without smoothExchange, sizeWeighted", "diffusion other", "diffusion",
                 dict(RECOMMENDED, smoothExchange="no"), "sizeWeighted"))
     return out

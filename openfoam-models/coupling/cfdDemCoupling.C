@@ -269,6 +269,8 @@ void Foam::cfdDemCoupling::locate(const particleSlots& slots)
     if (Pstream::parRun())
     {
         // A point on a processor face may be claimed by both sides: the highest rank keeps it.
+        // Every rank gets every slot's owner, so each counts the particles found on any rank
+        // itself (no reduction of the count).
         labelList owner(slots.n, -1);
         forAll(owner, i)
         {
@@ -280,9 +282,8 @@ void Foam::cfdDemCoupling::locate(const particleSlots& slots)
         forAll(owner, i)
         {
             if (cells_[i] >= 0 && owner[i] != Pstream::myProcNo()) cells_[i] = -1;
-            if (cells_[i] >= 0) ++found;
+            if (owner[i] >= 0) ++found;
         }
-        reduce(found, sumOp<label>());
     }
     nParticles_ = present;
     nLost_ = present - found;
@@ -406,12 +407,19 @@ void Foam::cfdDemCoupling::evolve
             flatMutable(explicitSource.primitiveFieldRef())
         );
     });
-    Ksl.correctBoundaryConditions();
-    Us.correctBoundaryConditions();
     // Models that spread the particle volume spread the exchange fields too when asked
     // (diffusion smoothExchange yes); collective, so every rank calls it.
     voidage_->smoothExchange(Ksl, Us);
-    explicitSource.correctBoundaryConditions();
+    // The fluid equations take Ksl and the explicit source as cell values alone; their
+    // boundary values (a processor-patch exchange each) are made for the written fields
+    // only. Us has its boundary values every step: the solid flux of voidfractionRate
+    // interpolates it to the faces.
+    Us.correctBoundaryConditions();
+    if (mesh_.time().writeTime())
+    {
+        Ksl.correctBoundaryConditions();
+        explicitSource.correctBoundaryConditions();
+    }
     const std::array<double, 3> momentum = checkedStep("momentum balance", [&]
     {
         return coupling::fluid_momentum_source
@@ -483,40 +491,57 @@ void Foam::cfdDemCoupling::evolve
 }
 
 
+namespace
+{
+    // Combines two ranks' step totals: every entry adds up but the last, the peak solid
+    // fraction, which is the larger of the two.
+    struct stepTotalsOp
+    {
+        void operator()(Foam::scalarList& x, const Foam::scalarList& y) const
+        {
+            const Foam::label last = x.size() - 1;
+            for (Foam::label i = 0; i < last; ++i) x[i] += y[i];
+            x[last] = Foam::max(x[last], y[last]);
+        }
+    };
+}
+
+
 void Foam::cfdDemCoupling::sumOverRanks()
 {
     if (!Pstream::parRun()) return;
-    // The step's totals in two reductions, not one per value: every reduction is a round trip
+    // The step's totals in one reduction, not one per value: every reduction is a round trip
     // through the ranks, and the first of a stage waits for the slowest rank. The sums go the
-    // way reduce(sumOp) takes them, so each total has the bits of its own reduction.
-    // The cell count travels as a scalar: exact below 2^53.
-    scalarList sums(15);
+    // way reduce(sumOp) takes them (the same gather tree), so each total has the bits of its
+    // own reduction. The cell count travels as a scalar: exact below 2^53.
+    scalarList totals(16);
     label n = 0;
-    for (int c = 0; c < 3; ++c) sums[n++] = fluidMomentum_[c];
+    for (int c = 0; c < 3; ++c) totals[n++] = fluidMomentum_[c];
     for (int c = 0; c < 3; ++c)
     {
-        sums[n++] = forceTotals_.drag[c];
-        sums[n++] = forceTotals_.total[c];
-        sums[n++] = forceTotals_.exchanged[c];
+        totals[n++] = forceTotals_.drag[c];
+        totals[n++] = forceTotals_.total[c];
+        totals[n++] = forceTotals_.exchanged[c];
     }
-    sums[n++] = voidTotals_.particle_volume;
-    sums[n++] = voidTotals_.clipped_volume;
-    sums[n++] = scalar(voidTotals_.clipped_cells);
-    Pstream::listCombineGather(sums, plusEqOp<scalar>());
-    Pstream::listCombineScatter(sums);
-    reduce(voidTotals_.max_solid_fraction, maxOp<scalar>());
+    totals[n++] = voidTotals_.particle_volume;
+    totals[n++] = voidTotals_.clipped_volume;
+    totals[n++] = scalar(voidTotals_.clipped_cells);
+    totals[n++] = voidTotals_.max_solid_fraction;
+    Pstream::combineGather(totals, stepTotalsOp());
+    Pstream::combineScatter(totals);
 
     n = 0;
-    for (int c = 0; c < 3; ++c) fluidMomentum_[c] = sums[n++];
+    for (int c = 0; c < 3; ++c) fluidMomentum_[c] = totals[n++];
     for (int c = 0; c < 3; ++c)
     {
-        forceTotals_.drag[c] = sums[n++];
-        forceTotals_.total[c] = sums[n++];
-        forceTotals_.exchanged[c] = sums[n++];
+        forceTotals_.drag[c] = totals[n++];
+        forceTotals_.total[c] = totals[n++];
+        forceTotals_.exchanged[c] = totals[n++];
     }
-    voidTotals_.particle_volume = sums[n++];
-    voidTotals_.clipped_volume = sums[n++];
-    voidTotals_.clipped_cells = size_t(sums[n++]);
+    voidTotals_.particle_volume = totals[n++];
+    voidTotals_.clipped_volume = totals[n++];
+    voidTotals_.clipped_cells = size_t(totals[n++]);
+    voidTotals_.max_solid_fraction = totals[n++];
 }
 
 

@@ -49,6 +49,24 @@ namespace
             Foam::Pstream::listCombineScatter(values);
         }
     }
+
+    // Combines two ranks' class sums (nClassValues per class): value 5 of a class, its
+    // front, is the larger, value 6, its rear, the smaller, the others add up.
+    struct classSumsOp
+    {
+        void operator()(Foam::scalarList& x, const Foam::scalarList& y) const
+        {
+            forAll(x, i)
+            {
+                switch (i % nClassValues)
+                {
+                    case 5: x[i] = Foam::max(x[i], y[i]); break;
+                    case 6: x[i] = Foam::min(x[i], y[i]); break;
+                    default: x[i] += y[i];
+                }
+            }
+        }
+    };
 }
 
 
@@ -117,17 +135,17 @@ void Foam::couplingDiagnostics::update
         );
     });
 
-    // Sums over the ranks: front is a maximum, rear a minimum, the rest add up.
+    // Sums over the ranks, in one reduction: front is a maximum, rear a minimum, the rest
+    // add up.
     const label n = label(diagnostics_->n_classes());
-    scalarList sums(classSums_), fronts(n), rears(n);
-    for (label k = 0; k < n; ++k)
+    scalarList sums(classSums_);
+    if (Pstream::parRun())
     {
-        fronts[k] = classSums_[nClassValues*k + 5];
-        rears[k] = classSums_[nClassValues*k + 6];
+        Pstream::combineGather(sums, classSumsOp());
+        Pstream::combineScatter(sums);
     }
-    combine(sums, plusEqOp<scalar>());
-    combine(fronts, maxEqOp<scalar>());
-    combine(rears, minEqOp<scalar>());
+    const auto front = [&sums](label k) { return sums[nClassValues*k + 5]; };
+    const auto rear = [&sums](label k) { return sums[nClassValues*k + 6]; };
 
     if (!log) return;
     if (Pstream::master() && !csv_.valid())
@@ -157,12 +175,12 @@ void Foam::couplingDiagnostics::update
         for (label k = 0; k < n; ++k)
         {
             const scalar* s = &sums[nClassValues*k];
-            row(s, fronts[k], rears[k]);
+            row(s, front(k), rear(k));
             for (int j : {0, 1, 2, 3, 4, 7}) all[j] += s[j];
             if (s[0] > 0)
             {
-                all[5] = max(all[5], fronts[k]);
-                all[6] = min(all[6], rears[k]);
+                all[5] = max(all[5], front(k));
+                all[6] = min(all[6], rear(k));
             }
         }
         row(all.cdata(), all[5], all[6]);

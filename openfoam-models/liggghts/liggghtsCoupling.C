@@ -10,6 +10,7 @@
 #include "OSspecific.H"
 
 #include <algorithm>
+#include <array>
 #include <cstdint>
 #include <cstdlib>
 #include <string>
@@ -102,6 +103,13 @@ struct Foam::liggghtsCoupling::implementation
     // fix or its averaging windows do not end on the coupling steps.
     bool haveContactForce = false;
     std::vector<double> contactForce;
+    // push(): 1 + the local index of this rank's atom of each slot (0 for the others, and
+    // for all of them between calls), and the rows sent to and received from the other ranks.
+    std::vector<int> localIndexOf;
+    std::vector<double> sent;
+    std::vector<double> received;
+    std::vector<int> counts;
+    std::vector<int> offsets;
 
     static void release(double**& array)
     {
@@ -126,6 +134,7 @@ struct Foam::liggghtsCoupling::implementation
         allocate_external_double(torque, 3, length, 0.0, lmp);
         allocate_external_double(ksl, 1, length, 0.0, lmp);
         allocate_external_double(uf, 3, length, 0.0, lmp);
+        localIndexOf.assign(size_t(length), 0);
         slots = n;
     }
 };
@@ -444,15 +453,126 @@ double* Foam::liggghtsCoupling::fluidVelocity()
 
 void Foam::liggghtsCoupling::push()
 {
-    if (impl_->slots > 0)
+    implementation& d = *impl_;
+    if (d.slots < 1) return;
+
+    // The per-atom properties of fix couple/cfd/force (and /implicit), which LIGGGHTS adds to
+    // its atoms' force in post_force. hdtorque stays zero (transfer_torque no crashes 3.8.0).
+    struct handedOver
     {
-        data_of_to_liggghts("dragforce", "vector-atom", impl_->lmp, impl_->force, "double");
-        if (impl_->implicitDrag)
+        const char* fixId;
+        int nComponents;
+        const double* values;  // nComponents per slot
+        void* perAtom;         // the fix's vector (1 component) or array, null without atoms
+    };
+    std::array<handedOver, 4> properties
+    {{
+        {"dragforce", 3, d.force[0], nullptr},
+        {"hdtorque", 3, d.torque[0], nullptr},
+        {"Ksl", 1, d.ksl[0], nullptr},
+        {"uf", 3, d.uf[0], nullptr}
+    }};
+    const size_t nProperties = d.implicitDrag ? 4 : 2;
+    int rowWidth = 1;  // the slot, then every property's components
+    const int nlocal =
+        *static_cast<int*>(lammps_extract_global(d.lmp, const_cast<char*>("nlocal")));
+    const int* tag = static_cast<int*>(lammps_extract_atom(d.lmp, const_cast<char*>("id")));
+    for (size_t p = 0; p < nProperties; ++p)
+    {
+        handedOver& h = properties[p];
+        rowWidth += h.nComponents;
+        h.perAtom = nlocal > 0 ? fixPerAtom(d.lmp, h.fixId, h.nComponents) : nullptr;
+        if (nlocal > 0 && !h.perAtom)
         {
-            data_of_to_liggghts("Ksl", "scalar-atom", impl_->lmp, impl_->ksl, "double");
-            data_of_to_liggghts("uf", "vector-atom", impl_->lmp, impl_->uf, "double");
+            FatalErrorInFunction
+                << "LIGGGHTS has no per-atom fix " << h.fixId << " to take the fluid forces:"
+                << " the DEM script needs fix couple/cfd/force"
+                << (d.implicitDrag ? "/implicit" : "") << " (liggghts-case/coupling.lmp)"
+                << exit(FatalError);
         }
-        // transfer_torque no crashes 3.8.0: always hand over a zero torque.
-        data_of_to_liggghts("hdtorque", "vector-atom", impl_->lmp, impl_->torque, "double");
+    }
+    // The atom's value of every property: set to row's (row: the properties' components in
+    // turn) or, with add, increased by it.
+    const auto write = [&properties, nProperties](int atom, const double* row, bool add)
+    {
+        for (size_t p = 0; p < nProperties; ++p)
+        {
+            const handedOver& h = properties[p];
+            for (int k = 0; k < h.nComponents; ++k)
+            {
+                double& value = h.nComponents == 1
+                    ? static_cast<double*>(h.perAtom)[atom]
+                    : static_cast<double**>(h.perAtom)[atom][k];
+                value = add ? value + row[k] : row[k];
+            }
+            row += h.nComponents;
+        }
+    };
+    // The row of a slot, from the solver's tag-indexed arrays.
+    const auto rowOf = [&properties, nProperties](int slot, double* row)
+    {
+        for (size_t p = 0; p < nProperties; ++p)
+        {
+            const handedOver& h = properties[p];
+            const double* v = h.values + size_t(h.nComponents)*size_t(slot);
+            row = std::copy(v, v + h.nComponents, row);
+        }
+    };
+    std::array<double, 10> row;
+
+    // What data_of_to_liggghts does, without its sum over the ranks of every slot's values
+    // (an MPI_Allreduce of the whole tag-indexed array per property and step): each rank's
+    // atoms take its own values of their slots, and the values a rank holds for slots it
+    // does not hold the atom of (non-zero only on the rank whose fluid cell hosts the
+    // particle) go to the ranks that do, and are added there. The same sum, of those rows.
+    for (int i = 0; i < nlocal; ++i)
+    {
+        const int slot = tag[i] - 1;
+        if (slot < 0 || slot >= d.slots) continue;
+        d.localIndexOf[slot] = i + 1;
+        rowOf(slot, row.data());
+        write(i, row.data(), false);
+    }
+    int nRanks = 1;
+    MPI_Comm_size(d.comm, &nRanks);
+    if (nRanks > 1)
+    {
+        std::vector<double>& sent = d.sent;
+        sent.clear();
+        for (int slot = 0; slot < d.slots; ++slot)
+        {
+            if (d.localIndexOf[slot]) continue;
+            rowOf(slot, row.data());
+            const auto end = row.begin() + (rowWidth - 1);
+            if (std::all_of(row.begin(), end, [](double v) { return v == 0; })) continue;
+            sent.push_back(double(slot));  // exact: slots < 2^53
+            sent.insert(sent.end(), row.begin(), end);
+        }
+        const int count = int(sent.size());
+        d.counts.resize(size_t(nRanks));
+        d.offsets.resize(size_t(nRanks));
+        MPI_Allgather(&count, 1, MPI_INT, d.counts.data(), 1, MPI_INT, d.comm);
+        int total = 0;
+        for (int r = 0; r < nRanks; ++r)
+        {
+            d.offsets[size_t(r)] = total;
+            total += d.counts[size_t(r)];
+        }
+        d.received.resize(size_t(std::max(total, 1)));
+        MPI_Allgatherv
+        (
+            sent.data(), count, MPI_DOUBLE, d.received.data(), d.counts.data(),
+            d.offsets.data(), MPI_DOUBLE, d.comm
+        );
+        for (int e = 0; e + rowWidth <= total; e += rowWidth)
+        {
+            const int atom = d.localIndexOf[size_t(d.received[size_t(e)])] - 1;
+            if (atom >= 0) write(atom, &d.received[size_t(e) + 1], true);
+        }
+    }
+    for (int i = 0; i < nlocal; ++i)
+    {
+        const int slot = tag[i] - 1;
+        if (slot >= 0 && slot < d.slots) d.localIndexOf[slot] = 0;
     }
 }

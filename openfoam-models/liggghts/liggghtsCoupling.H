@@ -129,7 +129,10 @@ public:
     void pullPushedArrays();
 
     //- Hand the force array to the DEM (zero torque alongside), and with
-    //  implicitDrag the drag coefficients and fluid velocities
+    //  implicitDrag the drag coefficients and fluid velocities: written
+    //  into the couple/cfd fixes' per-atom arrays of this rank's atoms;
+    //  the rows of particles hosted by this rank's fluid cells but held by
+    //  another rank's DEM go to the other ranks (collective)
     void push();
 };
 

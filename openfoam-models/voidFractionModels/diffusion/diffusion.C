@@ -264,6 +264,4 @@ void Foam::voidFractionModels::diffusion::smoothExchange
             halo_, flatMutable(Ksl.primitiveFieldRef()), flatMutable(Us.primitiveFieldRef())
         );
     });
-    Ksl.correctBoundaryConditions();
-    Us.correctBoundaryConditions();
 }

@@ -59,8 +59,8 @@ Usage
         bandwidth           1.5;    // b/d, (0, inf); default 1.5
         sizeRatioThreshold  0.2;    // d/h from which Gamma = 1, (0, 10]; default 0.2
         diffusionSteps      1;      // minimum explicit sub-steps, [1, 10000]; default 1
-        form                paper;  // paper | conservative | perClass; default paper
-        smoothExchange      no;     // also smooth Ksl, Us; default no
+        form                conservative; // paper | conservative | perClass; default conservative
+        smoothExchange      yes;    // also smooth Ksl, Us; default yes
     }
     \endverbatim
 

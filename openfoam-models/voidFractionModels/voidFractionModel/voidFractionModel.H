@@ -72,6 +72,7 @@ public:
     //- Smooth the implicit exchange fields like the voidage (diffusion with
     //  smoothExchange yes), conserving sum(V Ksl) and sum(V Ksl Us). Call it
     //  once per coupling step after Ksl and Us are filled, on every rank.
+    //  It sets the cell values; the caller makes the boundary values.
     //  Default: nothing.
     virtual void smoothExchange(volScalarField& Ksl, volVectorField& Us)
     {}
