@@ -10,7 +10,6 @@
 #include "OSspecific.H"
 
 #include <algorithm>
-#include <array>
 #include <cstdint>
 #include <cstdlib>
 #include <string>
@@ -104,12 +103,15 @@ struct Foam::liggghtsCoupling::implementation
     bool haveContactForce = false;
     std::vector<double> contactForce;
     // push(): 1 + the local index of this rank's atom of each slot (0 for the others, and
-    // for all of them between calls), and the rows sent to and received from the other ranks.
+    // for all of them between calls); push() and pull(): the rows sent to and received from
+    // the other ranks.
     std::vector<int> localIndexOf;
     std::vector<double> sent;
     std::vector<double> received;
     std::vector<int> counts;
     std::vector<int> offsets;
+    // pull(): per rank, the number of values it sends and its highest tag.
+    std::vector<int> countsAndTags;
 
     static void release(double**& array)
     {
@@ -368,22 +370,83 @@ void Foam::liggghtsCoupling::command(const std::string& line)
 
 Foam::label Foam::liggghtsCoupling::pull()
 {
-    const int maxTag = liggghts_get_maxtag(impl_->lmp);
-    if (maxTag != impl_->slots || !impl_->x)
+    implementation& d = *impl_;
+    // What data_liggghts_to_of does for x, v and radius, and tag_max before it, in two
+    // collective calls instead of four, without the sums over the ranks of the whole
+    // tag-indexed arrays: each rank sends its atoms' rows (tag, x, v, radius) to all, and every
+    // rank files them by tag; a tag no rank holds keeps zeros, as in those sums.
+    constexpr int rowWidth = 8;
+    void* lmp = d.lmp;
+    const int nlocal = *static_cast<int*>(lammps_extract_global(lmp, const_cast<char*>("nlocal")));
+    const int* tag = static_cast<int*>(lammps_extract_atom(lmp, const_cast<char*>("id")));
+    double** const x = static_cast<double**>(lammps_extract_atom(lmp, const_cast<char*>("x")));
+    double** const v = static_cast<double**>(lammps_extract_atom(lmp, const_cast<char*>("v")));
+    const double* radius =
+        static_cast<double*>(lammps_extract_atom(lmp, const_cast<char*>("radius")));
+    std::vector<double>& sent = d.sent;
+    sent.clear();
+    int maxTag = 0;
+    for (int i = 0; i < nlocal; ++i)
     {
-        impl_->allocate(maxTag);
+        maxTag = std::max(maxTag, tag[i]);
+        sent.insert
+        (
+            sent.end(),
+            {double(tag[i]), x[i][0], x[i][1], x[i][2], v[i][0], v[i][1], v[i][2], radius[i]}
+        );
+    }
+    const double* rows = sent.data();
+    int total = int(sent.size());
+    int nRanks = 1;
+    MPI_Comm_size(d.comm, &nRanks);
+    if (nRanks > 1)
+    {
+        const int mine[2] = {total, maxTag};
+        d.countsAndTags.resize(2*size_t(nRanks));
+        MPI_Allgather(mine, 2, MPI_INT, d.countsAndTags.data(), 2, MPI_INT, d.comm);
+        d.counts.resize(size_t(nRanks));
+        d.offsets.resize(size_t(nRanks));
+        total = 0;
+        for (int r = 0; r < nRanks; ++r)
+        {
+            d.counts[size_t(r)] = d.countsAndTags[2*size_t(r)];
+            d.offsets[size_t(r)] = total;
+            total += d.counts[size_t(r)];
+            maxTag = std::max(maxTag, d.countsAndTags[2*size_t(r) + 1]);
+        }
+        d.received.resize(size_t(std::max(total, 1)));
+        MPI_Allgatherv
+        (
+            sent.data(), int(sent.size()), MPI_DOUBLE, d.received.data(), d.counts.data(),
+            d.offsets.data(), MPI_DOUBLE, d.comm
+        );
+        rows = d.received.data();
+    }
+    if (maxTag != d.slots || !d.x)
+    {
+        d.allocate(maxTag);
     }
     if (maxTag > 0)
     {
-        data_liggghts_to_of("x", "vector-atom", impl_->lmp, reinterpret_cast<void*&>(impl_->x), "double");
-        data_liggghts_to_of("v", "vector-atom", impl_->lmp, reinterpret_cast<void*&>(impl_->v), "double");
-        data_liggghts_to_of("radius", "scalar-atom", impl_->lmp, reinterpret_cast<void*&>(impl_->radius), "double");
+        const size_t n = size_t(maxTag);
+        std::fill(d.x[0], d.x[0] + 3*n, 0.0);
+        std::fill(d.v[0], d.v[0] + 3*n, 0.0);
+        std::fill(d.radius[0], d.radius[0] + n, 0.0);
+        for (int e = 0; e + rowWidth <= total; e += rowWidth)
+        {
+            const double* row = rows + e;
+            const int slot = int(row[0]) - 1;
+            if (slot < 0) continue;
+            std::copy(row + 1, row + 4, d.x[slot]);
+            std::copy(row + 4, row + 7, d.v[slot]);
+            d.radius[0][slot] = row[7];
+        }
     }
-    if (impl_->haveContactForce)
+    if (d.haveContactForce)
     {
         pullContactForce();
     }
-    return impl_->slots;
+    return d.slots;
 }
 
 
@@ -457,68 +520,32 @@ void Foam::liggghtsCoupling::push()
     if (d.slots < 1) return;
 
     // The per-atom properties of fix couple/cfd/force (and /implicit), which LIGGGHTS adds to
-    // its atoms' force in post_force. hdtorque stays zero (transfer_torque no crashes 3.8.0).
-    struct handedOver
+    // its atoms' force in post_force: dragforce, hdtorque (always zero: transfer_torque no
+    // crashes 3.8.0), and with implicit drag Ksl and uf.
+    void* lmp = d.lmp;
+    const int nlocal = *static_cast<int*>(lammps_extract_global(lmp, const_cast<char*>("nlocal")));
+    const int* tag = static_cast<int*>(lammps_extract_atom(lmp, const_cast<char*>("id")));
+    const auto perAtom = [&](const char* fixId, int nComponents) -> void*
     {
-        const char* fixId;
-        int nComponents;
-        const double* values;  // nComponents per slot
-        void* perAtom;         // the fix's vector (1 component) or array, null without atoms
-    };
-    std::array<handedOver, 4> properties
-    {{
-        {"dragforce", 3, d.force[0], nullptr},
-        {"hdtorque", 3, d.torque[0], nullptr},
-        {"Ksl", 1, d.ksl[0], nullptr},
-        {"uf", 3, d.uf[0], nullptr}
-    }};
-    const size_t nProperties = d.implicitDrag ? 4 : 2;
-    int rowWidth = 1;  // the slot, then every property's components
-    const int nlocal =
-        *static_cast<int*>(lammps_extract_global(d.lmp, const_cast<char*>("nlocal")));
-    const int* tag = static_cast<int*>(lammps_extract_atom(d.lmp, const_cast<char*>("id")));
-    for (size_t p = 0; p < nProperties; ++p)
-    {
-        handedOver& h = properties[p];
-        rowWidth += h.nComponents;
-        h.perAtom = nlocal > 0 ? fixPerAtom(d.lmp, h.fixId, h.nComponents) : nullptr;
-        if (nlocal > 0 && !h.perAtom)
+        if (nlocal == 0) return nullptr;  // a rank without atoms may have no arrays
+        void* data = fixPerAtom(lmp, fixId, nComponents);
+        if (!data)
         {
             FatalErrorInFunction
-                << "LIGGGHTS has no per-atom fix " << h.fixId << " to take the fluid forces:"
+                << "LIGGGHTS has no per-atom fix " << fixId << " to take the fluid forces:"
                 << " the DEM script needs fix couple/cfd/force"
                 << (d.implicitDrag ? "/implicit" : "") << " (liggghts-case/coupling.lmp)"
                 << exit(FatalError);
         }
-    }
-    // The atom's value of every property: set to row's (row: the properties' components in
-    // turn) or, with add, increased by it.
-    const auto write = [&properties, nProperties](int atom, const double* row, bool add)
-    {
-        for (size_t p = 0; p < nProperties; ++p)
-        {
-            const handedOver& h = properties[p];
-            for (int k = 0; k < h.nComponents; ++k)
-            {
-                double& value = h.nComponents == 1
-                    ? static_cast<double*>(h.perAtom)[atom]
-                    : static_cast<double**>(h.perAtom)[atom][k];
-                value = add ? value + row[k] : row[k];
-            }
-            row += h.nComponents;
-        }
+        return data;
     };
-    // The row of a slot, from the solver's tag-indexed arrays.
-    const auto rowOf = [&properties, nProperties](int slot, double* row)
-    {
-        for (size_t p = 0; p < nProperties; ++p)
-        {
-            const handedOver& h = properties[p];
-            const double* v = h.values + size_t(h.nComponents)*size_t(slot);
-            row = std::copy(v, v + h.nComponents, row);
-        }
-    };
-    std::array<double, 10> row;
+    double** const drag = static_cast<double**>(perAtom("dragforce", 3));
+    double** const torque = static_cast<double**>(perAtom("hdtorque", 3));
+    double* const ksl = d.implicitDrag ? static_cast<double*>(perAtom("Ksl", 1)) : nullptr;
+    double** const uf = d.implicitDrag ? static_cast<double**>(perAtom("uf", 3)) : nullptr;
+    const double* const force = d.force[0];
+    const double* const kslOf = d.ksl[0];
+    const double* const ufOf = d.uf[0];
 
     // What data_of_to_liggghts does, without its sum over the ranks of every slot's values
     // (an MPI_Allreduce of the whole tag-indexed array per property and step): each rank's
@@ -530,23 +557,35 @@ void Foam::liggghtsCoupling::push()
         const int slot = tag[i] - 1;
         if (slot < 0 || slot >= d.slots) continue;
         d.localIndexOf[slot] = i + 1;
-        rowOf(slot, row.data());
-        write(i, row.data(), false);
+        for (int k = 0; k < 3; ++k)
+        {
+            drag[i][k] = force[3*slot + k];
+            torque[i][k] = 0;
+        }
+        if (ksl)
+        {
+            ksl[i] = kslOf[slot];
+            for (int k = 0; k < 3; ++k) uf[i][k] = ufOf[3*slot + k];
+        }
     }
     int nRanks = 1;
     MPI_Comm_size(d.comm, &nRanks);
     if (nRanks > 1)
     {
+        // A row: the slot, its force, and with implicit drag its Ksl and uf.
+        const int rowWidth = d.implicitDrag ? 8 : 4;
         std::vector<double>& sent = d.sent;
         sent.clear();
         for (int slot = 0; slot < d.slots; ++slot)
         {
             if (d.localIndexOf[slot]) continue;
-            rowOf(slot, row.data());
-            const auto end = row.begin() + (rowWidth - 1);
-            if (std::all_of(row.begin(), end, [](double v) { return v == 0; })) continue;
-            sent.push_back(double(slot));  // exact: slots < 2^53
-            sent.insert(sent.end(), row.begin(), end);
+            const double* f = force + 3*slot;
+            const double* u = ufOf + 3*slot;
+            const bool nonZero = f[0] != 0 || f[1] != 0 || f[2] != 0
+             || (d.implicitDrag && (kslOf[slot] != 0 || u[0] != 0 || u[1] != 0 || u[2] != 0));
+            if (!nonZero) continue;
+            sent.insert(sent.end(), {double(slot), f[0], f[1], f[2]});  // exact: slots < 2^53
+            if (d.implicitDrag) sent.insert(sent.end(), {kslOf[slot], u[0], u[1], u[2]});
         }
         const int count = int(sent.size());
         d.counts.resize(size_t(nRanks));
@@ -566,8 +605,15 @@ void Foam::liggghtsCoupling::push()
         );
         for (int e = 0; e + rowWidth <= total; e += rowWidth)
         {
-            const int atom = d.localIndexOf[size_t(d.received[size_t(e)])] - 1;
-            if (atom >= 0) write(atom, &d.received[size_t(e) + 1], true);
+            const double* row = &d.received[size_t(e)];
+            const int atom = d.localIndexOf[size_t(row[0])] - 1;
+            if (atom < 0) continue;
+            for (int k = 0; k < 3; ++k) drag[atom][k] += row[1 + k];
+            if (ksl)
+            {
+                ksl[atom] += row[4];
+                for (int k = 0; k < 3; ++k) uf[atom][k] += row[5 + k];
+            }
         }
     }
     for (int i = 0; i < nlocal; ++i)
