@@ -35,6 +35,17 @@ namespace
         return lammps_extract_fix(lmp, const_cast<char*>(fixId), 1, nComponents == 1 ? 1 : 2, 0, 0);
     }
 
+    // Number of atoms this rank holds, and their tags (1-based particle ids).
+    int localAtomCount(void* lmp)
+    {
+        return *static_cast<int*>(lammps_extract_global(lmp, const_cast<char*>("nlocal")));
+    }
+
+    const int* localAtomTags(void* lmp)
+    {
+        return static_cast<int*>(lammps_extract_atom(lmp, const_cast<char*>("id")));
+    }
+
     // Whether the fix has per-atom data on any rank (collective).
     bool fixExists(void* lmp, MPI_Comm comm, const char* fixId, int nComponents)
     {
@@ -61,8 +72,8 @@ namespace
         std::vector<double> local(n, 0.0);
         const void* data = fixPerAtom(lmp, fixId, nComponents);
         const int nlocal =
-            data ? *static_cast<int*>(lammps_extract_global(lmp, const_cast<char*>("nlocal"))) : 0;
-        const int* tag = static_cast<int*>(lammps_extract_atom(lmp, const_cast<char*>("id")));
+            data ? localAtomCount(lmp) : 0;
+        const int* tag = localAtomTags(lmp);
         for (int i = 0; i < nlocal; ++i)
         {
             const int slot = tag[i] - 1;
@@ -110,8 +121,37 @@ struct Foam::liggghtsCoupling::implementation
     std::vector<double> received;
     std::vector<int> counts;
     std::vector<int> offsets;
-    // pull(): per rank, the number of values it sends and its highest tag.
-    std::vector<int> countsAndTags;
+    // shareRows(): per rank, the number of values it sends and its number to maximise.
+    std::vector<int> countsAndNumbers;
+
+    // Every rank's sent rows to every rank, in rank order, into received: one MPI_Allgather
+    // of the counts, each with a number of the rank (highest: in, this rank's; out, the
+    // largest over the ranks), and one MPI_Allgatherv. Returns the number of values received.
+    int shareRows(int& highest)
+    {
+        int nRanks = 1;
+        MPI_Comm_size(comm, &nRanks);
+        const int mine[2] = {int(sent.size()), highest};
+        countsAndNumbers.resize(2*size_t(nRanks));
+        MPI_Allgather(mine, 2, MPI_INT, countsAndNumbers.data(), 2, MPI_INT, comm);
+        counts.resize(size_t(nRanks));
+        offsets.resize(size_t(nRanks));
+        int total = 0;
+        for (int r = 0; r < nRanks; ++r)
+        {
+            counts[size_t(r)] = countsAndNumbers[2*size_t(r)];
+            offsets[size_t(r)] = total;
+            total += counts[size_t(r)];
+            highest = std::max(highest, countsAndNumbers[2*size_t(r) + 1]);
+        }
+        received.resize(size_t(std::max(total, 1)));
+        MPI_Allgatherv
+        (
+            sent.data(), int(sent.size()), MPI_DOUBLE, received.data(), counts.data(),
+            offsets.data(), MPI_DOUBLE, comm
+        );
+        return total;
+    }
 
     static void release(double**& array)
     {
@@ -286,7 +326,7 @@ namespace
     {
         return
         {
-            *static_cast<int*>(lammps_extract_global(lmp, const_cast<char*>("nlocal"))),
+            localAtomCount(lmp),
             static_cast<double**>(lammps_extract_atom(lmp, const_cast<char*>("f"))),
             static_cast<double**>(lammps_extract_atom(lmp, const_cast<char*>("torque"))),
             static_cast<double**>
@@ -372,13 +412,14 @@ Foam::label Foam::liggghtsCoupling::pull()
 {
     implementation& d = *impl_;
     // What data_liggghts_to_of does for x, v and radius, and tag_max before it, in two
-    // collective calls instead of four, without the sums over the ranks of the whole
-    // tag-indexed arrays: each rank sends its atoms' rows (tag, x, v, radius) to all, and every
-    // rank files them by tag; a tag no rank holds keeps zeros, as in those sums.
+    // collective calls instead of seven (each data_liggghts_to_of asks for tag_max too),
+    // without the sums over the ranks of the whole tag-indexed arrays: each rank sends its
+    // atoms' rows (tag, x, v, radius) to all, and every rank files them by tag; a tag no rank
+    // holds keeps zeros, as in those sums.
     constexpr int rowWidth = 8;
     void* lmp = d.lmp;
-    const int nlocal = *static_cast<int*>(lammps_extract_global(lmp, const_cast<char*>("nlocal")));
-    const int* tag = static_cast<int*>(lammps_extract_atom(lmp, const_cast<char*>("id")));
+    const int nlocal = localAtomCount(lmp);
+    const int* tag = localAtomTags(lmp);
     double** const x = static_cast<double**>(lammps_extract_atom(lmp, const_cast<char*>("x")));
     double** const v = static_cast<double**>(lammps_extract_atom(lmp, const_cast<char*>("v")));
     const double* radius =
@@ -401,25 +442,7 @@ Foam::label Foam::liggghtsCoupling::pull()
     MPI_Comm_size(d.comm, &nRanks);
     if (nRanks > 1)
     {
-        const int mine[2] = {total, maxTag};
-        d.countsAndTags.resize(2*size_t(nRanks));
-        MPI_Allgather(mine, 2, MPI_INT, d.countsAndTags.data(), 2, MPI_INT, d.comm);
-        d.counts.resize(size_t(nRanks));
-        d.offsets.resize(size_t(nRanks));
-        total = 0;
-        for (int r = 0; r < nRanks; ++r)
-        {
-            d.counts[size_t(r)] = d.countsAndTags[2*size_t(r)];
-            d.offsets[size_t(r)] = total;
-            total += d.counts[size_t(r)];
-            maxTag = std::max(maxTag, d.countsAndTags[2*size_t(r) + 1]);
-        }
-        d.received.resize(size_t(std::max(total, 1)));
-        MPI_Allgatherv
-        (
-            sent.data(), int(sent.size()), MPI_DOUBLE, d.received.data(), d.counts.data(),
-            d.offsets.data(), MPI_DOUBLE, d.comm
-        );
+        total = d.shareRows(maxTag);
         rows = d.received.data();
     }
     if (maxTag != d.slots || !d.x)
@@ -523,8 +546,8 @@ void Foam::liggghtsCoupling::push()
     // its atoms' force in post_force: dragforce, hdtorque (always zero: transfer_torque no
     // crashes 3.8.0), and with implicit drag Ksl and uf.
     void* lmp = d.lmp;
-    const int nlocal = *static_cast<int*>(lammps_extract_global(lmp, const_cast<char*>("nlocal")));
-    const int* tag = static_cast<int*>(lammps_extract_atom(lmp, const_cast<char*>("id")));
+    const int nlocal = localAtomCount(lmp);
+    const int* tag = localAtomTags(lmp);
     const auto perAtom = [&](const char* fixId, int nComponents) -> void*
     {
         if (nlocal == 0) return nullptr;  // a rank without atoms may have no arrays
@@ -587,22 +610,8 @@ void Foam::liggghtsCoupling::push()
             sent.insert(sent.end(), {double(slot), f[0], f[1], f[2]});  // exact: slots < 2^53
             if (d.implicitDrag) sent.insert(sent.end(), {kslOf[slot], u[0], u[1], u[2]});
         }
-        const int count = int(sent.size());
-        d.counts.resize(size_t(nRanks));
-        d.offsets.resize(size_t(nRanks));
-        MPI_Allgather(&count, 1, MPI_INT, d.counts.data(), 1, MPI_INT, d.comm);
-        int total = 0;
-        for (int r = 0; r < nRanks; ++r)
-        {
-            d.offsets[size_t(r)] = total;
-            total += d.counts[size_t(r)];
-        }
-        d.received.resize(size_t(std::max(total, 1)));
-        MPI_Allgatherv
-        (
-            sent.data(), count, MPI_DOUBLE, d.received.data(), d.counts.data(),
-            d.offsets.data(), MPI_DOUBLE, d.comm
-        );
+        int noNumber = 0;  // shareRows' per-rank number to maximise: none needed here
+        const int total = d.shareRows(noNumber);
         for (int e = 0; e + rowWidth <= total; e += rowWidth)
         {
             const double* row = &d.received[size_t(e)];
