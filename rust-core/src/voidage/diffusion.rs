@@ -93,6 +93,10 @@ pub struct DiffusionVoidage {
     halo_local: Vec<f64>,
     halo_remote: Vec<f64>,
     buckets: Vec<Vec<u32>>,
+    /// What `gamma` was made from, and its version.
+    gamma_origin: GammaOrigin,
+    /// `exchange` is zero in every cell (kept so by the composed `smoothExchange`).
+    exchange_is_zero: bool,
     scratch: DiffusionScratch,
     last_tau: f64,
     last_substeps: usize,
@@ -150,6 +154,8 @@ impl DiffusionVoidage {
             halo_local: Vec::new(),
             halo_remote: Vec::new(),
             buckets: Vec::new(),
+            gamma_origin: GammaOrigin::default(),
+            exchange_is_zero: false,
             scratch: DiffusionScratch::new(),
             last_tau: 0.0,
             last_substeps: 0,
@@ -286,7 +292,7 @@ impl DiffusionVoidage {
         // A non-finite PCM solid fraction (particle volumes that overflow) would turn into NaN in
         // the diffusion: it is signalled to every rank through the d_max reduction (+inf), so that
         // all ranks return the error before any other collective call.
-        let bad_cell = fluid_fraction.iter().position(|s| !s.is_finite());
+        let bad_cell = first_non_finite(fluid_fraction);
         let local_d_max = if bad_cell.is_some() {
             f64::INFINITY
         } else {
@@ -333,6 +339,7 @@ impl DiffusionVoidage {
                         &mut self.gamma,
                         (&mut self.halo_local, &mut self.halo_remote),
                         &mut self.buckets,
+                        &mut self.gamma_origin,
                     );
                     self.last_substeps = diffuse(
                         topology,
@@ -340,6 +347,7 @@ impl DiffusionVoidage {
                         adjacency,
                         halo,
                         &self.gamma,
+                        Some(self.gamma_origin.version),
                         self.form,
                         tau,
                         self.steps,
@@ -362,6 +370,7 @@ impl DiffusionVoidage {
         } else if !self.gamma_is_pcm {
             self.gamma.fill(GAMMA_PCM);
             self.gamma_is_pcm = true;
+            self.gamma_origin.forget();
         }
 
         let (clipped_volume, clipped_cells, max_solid_fraction) =
@@ -439,6 +448,7 @@ impl DiffusionVoidage {
             adjacency,
             halo,
             &self.gamma,
+            Some(self.gamma_origin.version),
             self.operator(),
             self.last_tau,
             self.steps,
@@ -511,24 +521,26 @@ impl DiffusionVoidage {
         let n_cells = topology.n_cells();
         check_len("ksl", n_cells, ksl.len())?;
         check_len("us", n_cells, us.len())?;
-        check_finite("ksl", ksl)?;
-        check_finite3("us", us)?;
-        if let Some(index) = ksl.iter().position(|&k| k < 0.0) {
-            return Err(CouplingError::InvalidValue {
-                what: "ksl",
-                index,
-                value: ksl[index],
-                valid: "[0, inf) kg/(m3 s)",
-            });
+        // One pass for the common case (all finite, Ksl >= 0); the checks one by one name the
+        // first bad value. It also sees whether Us is non-zero anywhere Ksl is 0.
+        let (valid, stray_us) = exchange_inputs_look_valid(ksl, us);
+        if !valid {
+            check_finite("ksl", ksl)?;
+            check_finite3("us", us)?;
+            if let Some(index) = ksl.iter().position(|&k| k < 0.0) {
+                return Err(CouplingError::InvalidValue {
+                    what: "ksl",
+                    index,
+                    value: ksl[index],
+                    valid: "[0, inf) kg/(m3 s)",
+                });
+            }
         }
         if self.last_tau == 0.0 {
             return Ok(0);
         }
         check_len("gamma", n_cells, self.gamma.len())?;
         self.size_for(n_cells, self.class_of.len(), processor.len());
-        for ((e, &k), u) in self.exchange.iter_mut().zip(ksl.iter()).zip(us.iter()) {
-            *e = [k, k * u[0], k * u[1], k * u[2]];
-        }
         let op = self.operator();
         let (tau, steps) = (self.last_tau, self.steps);
         // One plan for the four fields: Ksl (>= 0) is non-zero wherever a momentum component
@@ -539,12 +551,31 @@ impl DiffusionVoidage {
             adjacency,
             halo,
             &self.gamma,
+            Some(self.gamma_origin.version),
             op,
             tau,
             steps,
             ksl,
             &mut self.scratch,
         )?;
+        // Composed (few seeds): only the seeds are packed, into an `exchange` that is zero
+        // elsewhere, and only the cells their responses cover are checked and unpacked.
+        let composed = plan.composed();
+        if composed {
+            if !self.exchange_is_zero {
+                self.exchange.fill([0.0; 4]);
+                self.exchange_is_zero = true;
+            }
+            for &s in self.scratch.seeds() {
+                let s = s as usize;
+                self.exchange[s] = pack_exchange(ksl[s], us[s]);
+            }
+        } else {
+            for ((e, &k), &u) in self.exchange.iter_mut().zip(ksl.iter()).zip(us.iter()) {
+                *e = pack_exchange(k, u);
+            }
+            self.exchange_is_zero = false;
+        }
         let substeps = run_diffusion(
             processor,
             adjacency,
@@ -554,32 +585,72 @@ impl DiffusionVoidage {
             &mut self.exchange,
             &mut self.scratch,
         );
+        if composed {
+            self.unpack_composed(stray_us, ksl, us)?;
+            return Ok(substeps);
+        }
         // Finite fields near the top of the f64 range can overflow in the face fluxes. Checked
         // after the last collective call, so that the other ranks are not left waiting.
         if let Some(index) = first_non_finite(self.exchange.as_flattened()) {
-            let cell = index / 4;
-            let what = if self.exchange[cell][0].is_finite() {
-                "ksl us"
-            } else {
-                "ksl"
-            };
-            return Err(CouplingError::NonFinite { what, index: cell });
+            return Err(exchange_overflow(&self.exchange, index / 4));
         }
-        // No division where Ksl = 0: OpenFOAM traps the NaN of 0 / 0 (FOAM_SIGFPE).
         for ((u, k), e) in us.iter_mut().zip(ksl.iter_mut()).zip(&self.exchange) {
-            *k = e[0];
-            *u = if e[0] > 0.0 {
-                let v = [e[1] / e[0], e[2] / e[0], e[3] / e[0]];
-                if v.iter().all(|c| c.is_finite()) {
-                    v
-                } else {
-                    [0.0; 3]
-                }
-            } else {
-                [0.0; 3]
-            };
+            (*k, *u) = unpack_exchange(e);
         }
         Ok(substeps)
+    }
+
+    /// The end of [`DiffusionVoidage::smooth_exchange_impl`] for a plan composed from unit
+    /// responses: the cells the responses cover are checked and unpacked, and `exchange` is left
+    /// zero. Every other cell has Ksl = 0 before and after, and Us = 0 after (set only where
+    /// `stray_us` says one is not).
+    fn unpack_composed(
+        &mut self,
+        stray_us: bool,
+        ksl: &mut [f64],
+        us: &mut [[f64; 3]],
+    ) -> Result<()> {
+        let exchange = &mut self.exchange;
+        // Sums of finite seed values times weights cannot overflow below the bound (with a
+        // margin for rounding): the covered cells are checked only above it.
+        if self.scratch.composed_bound() >= 0.25 * f64::MAX {
+            if let Some(c) = self
+                .scratch
+                .covered()
+                .find(|&c| !exchange[c].iter().all(|x| x.is_finite()))
+            {
+                let error = exchange_overflow(exchange, c);
+                self.exchange_is_zero = false;
+                return Err(error);
+            }
+        }
+        if stray_us {
+            for (u, &k) in us.iter_mut().zip(ksl.iter()) {
+                if k == 0.0 {
+                    *u = [0.0; 3];
+                }
+            }
+        }
+        // The seeds' values are in the responses now; every covered cell with a non-zero entry
+        // gets its new values, once (the entry is zeroed as it is read, so a cell that two
+        // responses cover is not read again), and the others keep Ksl = 0, Us = 0.
+        for &s in self.scratch.seeds() {
+            (ksl[s as usize], us[s as usize]) = (0.0, [0.0; 3]);
+        }
+        for c in self.scratch.covered() {
+            let e = std::mem::replace(&mut exchange[c], [0.0; 4]);
+            if e != [0.0; 4] {
+                (ksl[c], us[c]) = unpack_exchange(&e);
+            }
+        }
+        Ok(())
+    }
+
+    /// With `true`, the diffusions are swept sub-step by sub-step even where few non-zero cells
+    /// would let them be composed from unit responses (`responses.rs`; the results differ by
+    /// round-off): for comparisons and benchmarks.
+    pub fn set_sweep_only(&mut self, sweep_only: bool) {
+        self.scratch.set_sweep_only(sweep_only);
     }
 
     /// tau = b^2 / 4 with b = bandwidth * d, m^2.
@@ -601,9 +672,11 @@ impl DiffusionVoidage {
         if self.gamma.len() != n_cells {
             self.gamma.resize(n_cells, GAMMA_PCM);
             self.gamma_is_pcm = false;
+            self.gamma_origin.forget();
             self.reach.resize(n_cells, -1);
             self.class_field.resize(n_cells, 0.0);
             self.exchange.resize(n_cells, [0.0; 4]);
+            self.exchange_is_zero = false;
         }
         if self.class_of.len() != n_particles {
             self.class_of.resize(n_particles, usize::MAX);
@@ -719,6 +792,7 @@ impl DiffusionVoidage {
                 &mut self.gamma,
                 (&mut self.halo_local, &mut self.halo_remote),
                 &mut self.buckets,
+                &mut self.gamma_origin,
             );
             self.last_substeps += diffuse(
                 topology,
@@ -726,6 +800,7 @@ impl DiffusionVoidage {
                 adjacency,
                 halo,
                 &self.gamma,
+                Some(self.gamma_origin.version),
                 DiffusionForm::Conservative,
                 tau,
                 self.steps,
@@ -749,9 +824,79 @@ impl DiffusionVoidage {
             &mut self.gamma,
             (&mut self.halo_local, &mut self.halo_remote),
             &mut self.buckets,
+            &mut self.gamma_origin,
         );
         self.last_tau = tau_max;
         Ok(())
+    }
+}
+
+/// One pass over the exchange fields: (every Ksl finite and >= 0 and every Us finite, some Us
+/// non-zero where Ksl = 0). On the bits, without branches, so that it vectorises: the common
+/// case (valid) costs one read of the fields.
+fn exchange_inputs_look_valid(ksl: &[f64], us: &[[f64; 3]]) -> (bool, bool) {
+    // NaN fails every comparison, so each test below is false for it.
+    let in_range = |lo: f64, x: f64| (x >= lo) & (x <= f64::MAX);
+    let ksl_valid = ksl.iter().fold(true, |v, &k| v & in_range(0.0, k));
+    let us_valid = us
+        .as_flattened()
+        .iter()
+        .fold(true, |v, &x| v & in_range(-f64::MAX, x));
+    let stray = ksl.iter().zip(us).fold(false, |s, (&k, u)| {
+        s | ((k == 0.0) & ((u[0] != 0.0) | (u[1] != 0.0) | (u[2] != 0.0)))
+    });
+    (ksl_valid & us_valid, stray)
+}
+
+/// Ksl and the momentum density Ksl Us of one cell, diffused together.
+fn pack_exchange(k: f64, u: [f64; 3]) -> [f64; 4] {
+    [k, k * u[0], k * u[1], k * u[2]]
+}
+
+/// Ksl and Us of one cell from its diffused Ksl and momentum density Ksl Us. No division where
+/// Ksl = 0: OpenFOAM traps the NaN of 0 / 0 (FOAM_SIGFPE).
+fn unpack_exchange(e: &[f64; 4]) -> (f64, [f64; 3]) {
+    let u = if e[0] > 0.0 {
+        let v = [e[1] / e[0], e[2] / e[0], e[3] / e[0]];
+        if v.iter().all(|c| c.is_finite()) {
+            v
+        } else {
+            [0.0; 3]
+        }
+    } else {
+        [0.0; 3]
+    };
+    (e[0], u)
+}
+
+/// The error of a diffused exchange entry that overflowed, in `cell`.
+fn exchange_overflow(exchange: &[[f64; 4]], cell: usize) -> CouplingError {
+    let what = if exchange[cell][0].is_finite() {
+        "ksl us"
+    } else {
+        "ksl"
+    };
+    CouplingError::NonFinite { what, index: cell }
+}
+
+/// The seeds (host cell, face layers of the region) that the Gamma held was made from, and a
+/// version counted up at every change of Gamma, by which the diffusion plans know their
+/// conductances are still those of this Gamma.
+#[derive(Debug, Clone, Default)]
+struct GammaOrigin {
+    /// Mesh of `seeds` (`None`: not comparable, rebuild).
+    mesh: Option<u64>,
+    seeds: Vec<(u32, i32)>,
+    /// The seeds of the call being made.
+    next: Vec<(u32, i32)>,
+    version: u64,
+}
+
+impl GammaOrigin {
+    /// Gamma was written otherwise.
+    fn forget(&mut self) {
+        self.mesh = None;
+        self.version += 1;
     }
 }
 
@@ -783,8 +928,29 @@ fn build_gamma(
     gamma: &mut [f64],
     (local, remote): (&mut Vec<f64>, &mut Vec<f64>),
     buckets: &mut Vec<Vec<u32>>,
+    origin: &mut GammaOrigin,
 ) {
     let sigma = (2.0 * tau).sqrt();
+    origin.next.clear();
+    for i in (0..particles.len()).filter(|&i| selected(i)) {
+        let c = particles.cells[i] as usize;
+        let layers = (3.0_f64.sqrt() * REGION_SIGMAS * sigma / topology.cell_size[c])
+            .ceil()
+            .min(MAX_LAYERS) as i32;
+        origin.next.push((c as u32, layers));
+    }
+    // Gamma follows from the seeds (cells and layers) alone. Serial, on an owned mesh, the
+    // seeds of the Gamma held keep it (the common step: every coarse particle stayed in its
+    // cell). Decomposed meshes rebuild: the regions continue across the processor faces.
+    let mesh = adjacency
+        .filter(|_| processor.is_empty())
+        .map(CellFaces::id);
+    if mesh.is_some() && origin.mesh == mesh && origin.next == origin.seeds {
+        return;
+    }
+    origin.seeds.clone_from(&origin.next);
+    origin.mesh = mesh;
+    origin.version += 1;
     reach.fill(-1);
     let mut top = -1;
     for b in buckets.iter_mut() {
@@ -802,12 +968,8 @@ fn build_gamma(
             }
         }
     };
-    for i in (0..particles.len()).filter(|&i| selected(i)) {
-        let c = particles.cells[i] as usize;
-        let layers = (3.0_f64.sqrt() * REGION_SIGMAS * sigma / topology.cell_size[c])
-            .ceil()
-            .min(MAX_LAYERS) as i32;
-        seed(c, layers, reach, buckets);
+    for &(c, layers) in &origin.seeds {
+        seed(c as usize, layers, reach, buckets);
         top = top.max(layers);
     }
     loop {
@@ -1242,6 +1404,7 @@ mod tests {
             for form in FORMS {
                 let mut a = DiffusionVoidage::new(0.05, 1.5, 0.2, 2, form).unwrap();
                 let mut b = a.clone();
+                b.set_sweep_only(true);
                 let (alpha, pa, rep) = run(&mut a, &m, &cloud);
                 let mut alpha2 = vec![0.0; alpha.len()];
                 let mut pa2 = vec![0.0; pa.len()];
@@ -1261,6 +1424,106 @@ mod tests {
                     .unwrap();
                 assert_eq!(k1, k2);
                 assert_eq!(u1, u2);
+            }
+        }
+    }
+
+    /// A scene of a few coarse particles apart (and two fine ones) on an owned serial mesh takes
+    /// the composed path (unit responses, the kept Gamma): its voidage and exchange fields equal
+    /// a fresh sweep's to round-off, step after step as the particles move, with the totals of Ksl
+    /// and Ksl Us conserved and Us set to 0 wherever Ksl is 0 (also where it came in non-zero).
+    #[test]
+    fn composed_voidage_and_exchange_equal_the_sweep() {
+        use crate::voidage::{DiffusionMesh, ProcessorFaces, SerialHalo};
+        let m = BoxMesh::new(44, 40, 40, 0.01);
+        let n = m.volumes.len();
+        let mesh = DiffusionMesh::new(&m.topology(), &ProcessorFaces::default()).unwrap();
+        for form in [DiffusionForm::Paper, DiffusionForm::Conservative] {
+            let mut composed = DiffusionVoidage::new(0.05, 1.5, 0.2, 1, form).unwrap();
+            // Steps: resting, one particle moved by a cell, all moved.
+            for (step, shift) in [[0, 0, 0], [0, 0, 0], [1, 0, 0], [1, 1, 2]]
+                .iter()
+                .enumerate()
+            {
+                // The reference keeps nothing from step to step.
+                let mut swept = DiffusionVoidage::new(0.05, 1.5, 0.2, 1, form).unwrap();
+                swept.set_sweep_only(true);
+                let mut cloud = Cloud::new();
+                cloud.push(&m, [10 + shift[0], 10, 10], 0.02);
+                cloud.push(&m, [32, 28 + shift[1], 12], 0.02);
+                cloud.push(&m, [12, 30, 29 + shift[2]], 0.015);
+                cloud.push(&m, [40, 4, 36], 0.001);
+                cloud.push(&m, [2, 38, 2], 0.001);
+                let label = format!("{form:?}, step {step}");
+                let (mut a1, mut a2) = (vec![0.0; n], vec![0.0; n]);
+                let (mut p1, mut p2) = (vec![0.0; 5], vec![0.0; 5]);
+                let r1 = composed
+                    .compute_on(&cloud.view(), &mesh, &mut SerialHalo, &mut a1, &mut p1)
+                    .unwrap();
+                let r2 = swept
+                    .compute_on(&cloud.view(), &mesh, &mut SerialHalo, &mut a2, &mut p2)
+                    .unwrap();
+                assert!(
+                    composed.scratch.responses_held() > 0,
+                    "{label}: not composed"
+                );
+                assert_eq!(swept.scratch.responses_held(), 0);
+                let off = |x: &[f64], y: &[f64]| {
+                    x.iter()
+                        .zip(y)
+                        .fold(0.0_f64, |w, (a, b)| w.max((a - b).abs()))
+                };
+                assert!(
+                    off(&a1, &a2) <= 1e-14,
+                    "{label}: alpha off by {:e}",
+                    off(&a1, &a2)
+                );
+                assert!(off(&p1, &p2) <= 1e-14, "{label}");
+                assert!(conserved(&a1, &m.volumes, &r1) <= 1e-13, "{label}");
+                assert_eq!(r1.particle_volume, r2.particle_volume);
+                assert!(a1.iter().filter(|&&a| a < 1.0).count() > 1000, "{label}");
+
+                // Ksl where the particles are; Us everywhere (stray where Ksl = 0).
+                let mut k1 = vec![0.0; n];
+                for (i, &c) in cloud.cells.iter().enumerate() {
+                    k1[c as usize] = 5.0 + i as f64;
+                }
+                let mut u1: Vec<[f64; 3]> = (0..n).map(|c| [0.01 * c as f64, -0.2, 0.3]).collect();
+                let (mut k2, mut u2) = (k1.clone(), u1.clone());
+                let total = |k: &[f64], u: &[[f64; 3]], j: Option<usize>| -> f64 {
+                    (0..n)
+                        .map(|c| m.volumes[c] * k[c] * j.map_or(1.0, |j| u[c][j]))
+                        .sum()
+                };
+                let before = [None, Some(0), Some(1), Some(2)].map(|j| total(&k1, &u1, j));
+                composed
+                    .smooth_exchange_on(&mesh, &mut SerialHalo, &mut k1, &mut u1)
+                    .unwrap();
+                swept
+                    .smooth_exchange_on(&mesh, &mut SerialHalo, &mut k2, &mut u2)
+                    .unwrap();
+                let largest = k2.iter().fold(0.0_f64, |w, &k| w.max(k));
+                assert!(
+                    off(&k1, &k2) <= 1e-14 * largest,
+                    "{label}: Ksl off by {:e}",
+                    off(&k1, &k2)
+                );
+                assert!(
+                    off(u1.as_flattened(), u2.as_flattened()) <= 1e-12,
+                    "{label}: Us"
+                );
+                for (j, b) in [None, Some(0), Some(1), Some(2)].into_iter().zip(before) {
+                    let after = total(&k1, &u1, j);
+                    assert!(
+                        (after - b).abs() <= 1e-13 * b.abs(),
+                        "{label}, {j:?}: {after} against {b}"
+                    );
+                }
+                for c in 0..n {
+                    if k1[c] == 0.0 {
+                        assert_eq!(u1[c], [0.0; 3], "{label}: Us where Ksl = 0, cell {c}");
+                    }
+                }
             }
         }
     }

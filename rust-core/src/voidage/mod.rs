@@ -11,6 +11,7 @@ pub mod centre;
 pub mod diffusion;
 pub mod divided;
 pub mod halo;
+mod responses;
 mod smoothing;
 
 pub use bounding::VoidageReport;

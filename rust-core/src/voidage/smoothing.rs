@@ -3,6 +3,7 @@
 //! and by callers that smooth exchange fields with it.
 
 use super::halo::{CellFaces, Halo, ProcessorFaces, SerialHalo};
+use super::responses::{self, Operator, UnitResponses};
 use crate::error::{check_finite, check_len, CouplingError, Result};
 use crate::mesh::check_positive;
 
@@ -208,6 +209,9 @@ pub struct DiffusionScratch {
     /// so that a plan on the same mesh with the same Gamma (the common case from one coupling
     /// step to the next) reuses them.
     conductances_of: Option<ConductanceKey>,
+    /// Version of the Gamma of `conductances_of`, when the caller gave one (a Gamma with the
+    /// same version is the same, cell for cell).
+    conductance_gamma_id: Option<u64>,
     /// Gamma of the cells and across the processor faces of `conductances_of`.
     conductance_gamma: Vec<f64>,
     conductance_processor_gamma: Vec<f64>,
@@ -219,6 +223,10 @@ pub struct DiffusionScratch {
     changed_cells: Vec<u32>,
     /// Marks of the cells in `changed_cells` (all false between calls).
     touched: Vec<bool>,
+    /// Unit responses of the current operator, for plans with few seeds (`DiffusionPlan`).
+    responses: UnitResponses,
+    /// Every plan sweeps (no unit responses): for comparisons and benchmarks.
+    sweep_only: bool,
 }
 
 /// Identity of the conductances held by a [`DiffusionScratch`].
@@ -235,6 +243,34 @@ impl DiffusionScratch {
     #[must_use]
     pub fn new() -> Self {
         Self::default()
+    }
+
+    /// With `true`, every diffusion is swept sub-step by sub-step, never composed from unit
+    /// responses (the results differ by round-off; for comparisons and benchmarks).
+    pub fn set_sweep_only(&mut self, sweep_only: bool) {
+        self.sweep_only = sweep_only;
+    }
+
+    /// The non-zero cells of the support of the last plan, in cell order.
+    pub(crate) fn seeds(&self) -> &[u32] {
+        &self.seeds
+    }
+
+    /// Number of unit responses held (tests).
+    #[cfg(test)]
+    pub(crate) fn responses_held(&self) -> usize {
+        self.responses.held()
+    }
+
+    /// A bound on |entry| of the last composed field (`UnitResponses::last_bound`).
+    pub(crate) fn composed_bound(&self) -> f64 {
+        self.responses.last_bound()
+    }
+
+    /// The cells the responses of the last composed plan's seeds cover (a cell covered by two
+    /// seeds comes twice).
+    pub(crate) fn covered(&self) -> impl Iterator<Item = usize> + '_ {
+        self.responses.covered(&self.seeds)
     }
 
     fn size_for(&mut self, n_cells: usize, n_faces: usize, n_processor: usize) {
@@ -317,6 +353,7 @@ pub fn smooth_field(
         None,
         &mut SerialHalo,
         gamma,
+        None,
         form,
         tau,
         min_steps,
@@ -344,6 +381,7 @@ pub(crate) fn diffuse(
     adjacency: Option<&CellFaces>,
     halo: &mut dyn Halo,
     gamma: &[f64],
+    gamma_id: Option<u64>,
     form: DiffusionForm,
     tau: f64,
     min_steps: usize,
@@ -351,7 +389,7 @@ pub(crate) fn diffuse(
     scratch: &mut DiffusionScratch,
 ) -> Result<usize> {
     let plan = plan_diffusion(
-        topology, processor, adjacency, halo, gamma, form, tau, min_steps, field, scratch,
+        topology, processor, adjacency, halo, gamma, gamma_id, form, tau, min_steps, field, scratch,
     )?;
     let field = field.as_chunks_mut::<1>().0;
     Ok(run_diffusion(
@@ -368,6 +406,17 @@ pub(crate) struct DiffusionPlan {
     steps: usize,
     local: bool,
     paper: bool,
+    /// Composed from the unit responses of the seeds (`responses`) instead of swept.
+    responses: bool,
+}
+
+impl DiffusionPlan {
+    /// The plan composes the field from unit responses (serial, few seeds): the field must be
+    /// zero outside [`DiffusionScratch::seeds`], and [`DiffusionScratch::covered`] lists the
+    /// cells the result can be non-zero in.
+    pub(crate) fn composed(&self) -> bool {
+        self.responses
+    }
 }
 
 /// The set-up half of [`diffuse`]: face conductances, sub-steps and, with `adjacency`, the reach
@@ -379,6 +428,7 @@ pub(crate) fn plan_diffusion(
     adjacency: Option<&CellFaces>,
     halo: &mut dyn Halo,
     gamma: &[f64],
+    gamma_id: Option<u64>,
     form: DiffusionForm,
     tau: f64,
     min_steps: usize,
@@ -392,6 +442,7 @@ pub(crate) fn plan_diffusion(
         steps: 0,
         local: false,
         paper: false,
+        responses: false,
     };
     if tau == 0.0 {
         return Ok(idle);
@@ -419,6 +470,10 @@ pub(crate) fn plan_diffusion(
     // conductances; changed in a few cells (the regions' edges moved with the particles): only
     // the faces and diagonals around them are redone.
     let kept = match (same_mesh, adjacency) {
+        // The Gamma of the held conductances, by its version: nothing to compare.
+        (Some(key), Some(_)) if gamma_id.is_some() && gamma_id == scratch.conductance_gamma_id => {
+            Some(key.local_dtau_max)
+        }
         (Some(key), Some(adjacency)) => update_conductances(
             topology,
             processor,
@@ -430,6 +485,7 @@ pub(crate) fn plan_diffusion(
         ),
         _ => None,
     };
+    scratch.conductance_gamma_id = gamma_id.filter(|_| mesh.is_some());
     let local_dtau_max = match kept {
         Some(local_dtau_max) => {
             if let Some(key) = scratch.conductances_of.as_mut() {
@@ -487,10 +543,22 @@ pub(crate) fn plan_diffusion(
 
     let local = adjacency
         .is_some_and(|adj| reach_of_support(adj, topology, processor, support, steps, scratch));
+    // Few seeds, apart: composed from their unit responses. Serial meshes only (a rank without
+    // processor faces has no halo partner: its sub-steps exchange nothing), so the rank's
+    // sweeps need nothing from another rank; a single seed cannot overlap another.
+    let n_seeds = scratch.seeds.len();
+    let responses = local
+        && !scratch.sweep_only
+        && processor.is_empty()
+        && (n_seeds == 1
+            || (n_seeds <= responses::MAX_SEEDS
+                && n_seeds as f64 * responses::octahedron_cells(steps)
+                    <= responses::OVERLAP_LIMIT * scratch.active_cells.len() as f64));
     Ok(DiffusionPlan {
         steps,
         local,
         paper,
+        responses,
     })
 }
 
@@ -700,7 +768,28 @@ pub(crate) fn run_diffusion<const N: usize>(
         steps,
         local,
         paper,
+        responses,
     } = plan;
+    if let (true, Some(adjacency)) = (responses, adjacency) {
+        let key = (
+            adjacency.id(),
+            scratch.conductance_version,
+            steps,
+            scratch.step_over_volume_of.to_bits(),
+            paper,
+        );
+        let operator = Operator {
+            adjacency,
+            faces: &scratch.faces,
+            step_over_volume: &scratch.step_over_volume,
+            paper_gamma: paper.then_some(gamma),
+            steps,
+        };
+        scratch
+            .responses
+            .diffuse(key, operator, &scratch.seeds, field);
+        return steps;
+    }
     let (n_cells, n_processor) = (field.len(), processor.len());
     grow(&mut scratch.rate, N * n_cells);
     grow(&mut scratch.weighted, N * n_cells);
@@ -930,13 +1019,20 @@ fn reach_of_support(
     // A dense field reaches most of the mesh anyway: skip the search (results are the same).
     let most_seeds = n_cells / (2 * steps as usize + 1);
     seeds.clear();
-    for (c, &a) in field.iter().enumerate() {
-        if a != 0.0 {
-            if seeds.len() + processor.len() >= most_seeds {
-                *reach_of = None;
-                return false;
+    // Blocks of zeros (most of a sparse field) are passed after one branch-free test.
+    const BLOCK: usize = 32;
+    for (b, block) in field.chunks(BLOCK).enumerate() {
+        if !block.iter().fold(false, |any, &a| any | (a != 0.0)) {
+            continue;
+        }
+        for (i, &a) in block.iter().enumerate() {
+            if a != 0.0 {
+                if seeds.len() + processor.len() >= most_seeds {
+                    *reach_of = None;
+                    return false;
+                }
+                seeds.push((b * BLOCK + i) as u32);
             }
-            seeds.push(c as u32);
         }
     }
     // The same seeds as the last search on this mesh (a particle that stays in its cell): the
@@ -1212,6 +1308,7 @@ mod tests {
                             Some(mesh.adjacency()),
                             &mut FixedHalo,
                             &gamma,
+                            None,
                             form,
                             3e-4,
                             1,
@@ -1279,6 +1376,7 @@ mod tests {
                         Some(mesh.adjacency()),
                         &mut SerialHalo,
                         &gamma,
+                        None,
                         form,
                         2e-4,
                         1,
@@ -1287,8 +1385,11 @@ mod tests {
                     );
                     plan.unwrap()
                 };
+                kept.set_sweep_only(true);
+                let mut fresh = DiffusionScratch::new();
+                fresh.set_sweep_only(true);
                 let steps = run(&mut a, &mut kept);
-                assert_eq!(steps, run(&mut b, &mut DiffusionScratch::new()));
+                assert_eq!(steps, run(&mut b, &mut fresh));
                 assert!(
                     kept.rows_of.is_some(),
                     "round {round}: the narrow band is used"
@@ -1300,6 +1401,176 @@ mod tests {
                 assert!(a.iter().filter(|&&x| x > 0.0).count() > 100);
             }
         }
+    }
+
+    /// Plans and sweeps `field` on `mesh` with `scratch`; returns whether it was composed from
+    /// unit responses.
+    fn plan_and_run(
+        mesh: &super::super::halo::DiffusionMesh,
+        gamma: &[f64],
+        form: DiffusionForm,
+        tau: f64,
+        field: &mut [f64],
+        scratch: &mut DiffusionScratch,
+    ) -> bool {
+        let plan = plan_diffusion(
+            &mesh.topology(),
+            &mesh.processor(),
+            Some(mesh.adjacency()),
+            &mut SerialHalo,
+            gamma,
+            None,
+            form,
+            tau,
+            1,
+            field,
+            scratch,
+        )
+        .unwrap();
+        let field = field.as_chunks_mut::<1>().0;
+        run_diffusion(
+            &mesh.processor(),
+            Some(mesh.adjacency()),
+            &mut SerialHalo,
+            gamma,
+            plan,
+            field,
+            scratch,
+        );
+        plan.composed()
+    }
+
+    /// A field with a few non-zero cells apart is composed from the unit responses of its
+    /// cells: a unit field gives the sweep's result to the bit, any other the sweep's to
+    /// round-off, with the total conserved and no negative value; the result does not depend on
+    /// what the kept responses were, and follows a change of Gamma and of the cells.
+    #[test]
+    fn composed_diffusion_equals_the_sweep() {
+        use super::super::halo::DiffusionMesh;
+        let m = BoxMesh::new(30, 30, 30, 0.01);
+        let topo = m.topology();
+        let n = m.volumes.len();
+        let mesh = DiffusionMesh::new(&topo, &ProcessorFaces::default()).unwrap();
+        let cell = |i: usize, j: usize, k: usize| i + 30 * (j + 30 * k);
+        let apart = [
+            (cell(8, 15, 15), 0.4),
+            (cell(22, 15, 15), 0.2),
+            (cell(15, 8, 22), 0.3),
+        ];
+        // (non-zero cells and their values, Gamma lowered near x = i before the round)
+        type Round<'a> = (&'a [(usize, f64)], Option<usize>);
+        let rounds: [Round; 6] = [
+            (&[(cell(15, 15, 15), 1.0)], None),
+            (&[(cell(15, 15, 15), 0.37)], None),
+            (&apart, None),
+            (&apart, Some(12)),
+            (&[(cell(1, 2, 1), 0.5)], None),
+            (&[(cell(16, 15, 15), 0.25)], Some(17)),
+        ];
+        for form in [DiffusionForm::Paper, DiffusionForm::Conservative] {
+            let mut kept = DiffusionScratch::new();
+            let mut gamma: Vec<f64> = (0..n)
+                .map(|c| if c % 11 == 0 { 1e-3 } else { 1.0 })
+                .collect();
+            for (round, &(cells, flip)) in rounds.iter().enumerate() {
+                if let Some(i) = flip {
+                    for j in 13..17 {
+                        gamma[cell(i, j, 15)] = 1e-3;
+                    }
+                }
+                let mut start = vec![0.0; n];
+                for &(c, v) in cells {
+                    start[c] = v;
+                }
+                let label = format!("{form:?}, round {round}");
+                let (mut composed, mut again, mut swept) =
+                    (start.clone(), start.clone(), start.clone());
+                assert!(
+                    plan_and_run(&mesh, &gamma, form, 2e-4, &mut composed, &mut kept),
+                    "{label}"
+                );
+                assert!(plan_and_run(
+                    &mesh,
+                    &gamma,
+                    form,
+                    2e-4,
+                    &mut again,
+                    &mut DiffusionScratch::new()
+                ));
+                let mut sweep_only = DiffusionScratch::new();
+                sweep_only.set_sweep_only(true);
+                assert!(!plan_and_run(
+                    &mesh,
+                    &gamma,
+                    form,
+                    2e-4,
+                    &mut swept,
+                    &mut sweep_only
+                ));
+                assert!(
+                    composed
+                        .iter()
+                        .zip(&again)
+                        .all(|(x, y)| x.to_bits() == y.to_bits()),
+                    "{label}: the kept responses changed the result"
+                );
+                let largest = swept.iter().fold(0.0_f64, |a, &x| a.max(x.abs()));
+                let worst = composed
+                    .iter()
+                    .zip(&swept)
+                    .fold(0.0_f64, |a, (x, y)| a.max((x - y).abs()));
+                assert!(worst <= 1e-14 * largest, "{label}: {worst:e} off the sweep");
+                if round == 0 {
+                    assert!(composed
+                        .iter()
+                        .zip(&swept)
+                        .all(|(x, y)| x.to_bits() == y.to_bits()));
+                }
+                let before = total(&start, &m.volumes);
+                let error = (total(&composed, &m.volumes) - before).abs() / before;
+                assert!(error <= 1e-14, "{label}: volume off by {error:e}");
+                assert!(composed.iter().all(|&x| x >= 0.0), "{label}");
+                assert!(
+                    composed.iter().filter(|&&x| x > 0.0).count() > 100,
+                    "{label}"
+                );
+            }
+        }
+    }
+
+    /// Seeds that crowd together (their reaches overlap) are swept together; a single seed is
+    /// always composed, even in a corner where its reach is an eighth of the octahedron.
+    #[test]
+    fn crowded_seeds_are_swept() {
+        use super::super::halo::DiffusionMesh;
+        let m = BoxMesh::new(30, 30, 30, 0.01);
+        let n = m.volumes.len();
+        let mesh = DiffusionMesh::new(&m.topology(), &ProcessorFaces::default()).unwrap();
+        let gamma = vec![1.0; n];
+        let mut row = vec![0.0; n];
+        for i in 10..20 {
+            row[m.cell(i, 15, 15)] = 0.1;
+        }
+        let mut corner = vec![0.0; n];
+        corner[m.cell(0, 0, 0)] = 0.3;
+        let form = DiffusionForm::Conservative;
+        let mut scratch = DiffusionScratch::new();
+        assert!(!plan_and_run(
+            &mesh,
+            &gamma,
+            form,
+            2e-4,
+            &mut row,
+            &mut scratch
+        ));
+        assert!(plan_and_run(
+            &mesh,
+            &gamma,
+            form,
+            2e-4,
+            &mut corner,
+            &mut scratch
+        ));
     }
 
     #[test]
