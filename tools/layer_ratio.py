@@ -5,7 +5,7 @@ host whose speed drifts by tens of percent between consecutive runs (which seque
 tools/profile_cases.py, cannot separate from the models). Each pair is run twice, with the start
 order swapped.
 
-    /usr/bin/python3 tools/layer_ratio.py [--only bed,binary,sphere2] [--binary-end-time 0.3]
+    /usr/bin/python3 tools/layer_ratio.py [--only bed,binary,sphere2,bedfine] [--binary-end-time 0.3]
                                           [--keep DIR] [--update docs/performance.md]
 
 Per run the mean coupling layer (locate + voidage + interpolation + force models + exchange +
@@ -16,7 +16,9 @@ The runs are the tutorials with the settings of tools/profile_cases.py (`diffusi
 reference's recommended settings, + sizeWeighted). `sphere2` is the d/dx = 2 settling sphere of
 tools/sphere_comparison.py (one particle, 40 368 cells, 280 steps; `centre` + cellValue against
 its d/dx > 1 `diffusion` settings, smoothExchange on), the one coupled scene here at the d/dx of
-issue 5's target.
+issue 5's target. `bedfine` is the bed with no coarse particle: `diffusion` with
+sizeRatioThreshold 1 (the bed's d/dx is 0.57, so the diffusion is skipped) against `centre`, both
+with cellValue, for issue 5's "equal within 5 % when no particle is coarse".
 """
 import os
 import sys
@@ -31,7 +33,10 @@ import sphere_comparison  # noqa: E402
 
 BEGIN, END = "<!-- layer-ratio:begin -->", "<!-- layer-ratio:end -->"
 NAMES = {"bed": "fluidisedBed --short", "binary": "binarySegregation --ci",
-         "sphere2": "settlingSphere, d/dx = 2"}
+         "sphere2": "settlingSphere, d/dx = 2",
+         "bedfine": "fluidisedBed --short, no coarse particle (threshold 1, cellValue)"}
+# The bed's `diffusion` entries with a size threshold above its d/dx = 0.57.
+FINE_ONLY = profile_cases.DIFFUSION.replace("sizeRatioThreshold 0.2", "sizeRatioThreshold 1")
 
 
 def run_sphere2(model, folder, base):
@@ -55,6 +60,10 @@ def pair(case, order, folder, binary_end):
         try:
             if case == "sphere2":
                 cfd[model] = run_sphere2(model, os.path.join(folder, model), base)
+            elif case == "bedfine":
+                profile_cases.run("bed", model, 1, os.path.join(folder, model), binary_end,
+                                  diffusion=FINE_ONLY, interpolation="cellValue")
+                cfd[model] = os.path.join(folder, model, "CFD")
             else:
                 profile_cases.run(case, model, 1, os.path.join(folder, model), binary_end)
                 cfd[model] = os.path.join(folder, model, "CFD")
@@ -74,8 +83,8 @@ def pair(case, order, folder, binary_end):
 
 
 def main():
-    args, scratch = profile_cases.case_arguments(__doc__.split("\n")[0], "bed,binary,sphere2",
-                                                 "layer ratio")
+    args, scratch = profile_cases.case_arguments(__doc__.split("\n")[0],
+                                                 "bed,binary,sphere2,bedfine", "layer ratio")
     rows, start = [], time.time()
     for case in args.only.split(","):
         for order in (("centre", "diffusion"), ("diffusion", "centre")):

@@ -43,17 +43,22 @@ def sh(args, log, check=True):
         return subprocess.run(args, check=check, env=env(), stdout=out, stderr=subprocess.STDOUT)
 
 
-def set_voidage(folder, model):
+def set_voidage(folder, model, diffusion=DIFFUSION, interpolation="sizeWeighted"):
+    """`model`'s voidage in the prepared case `folder` (`centre`: the tutorial's own settings);
+    `diffusion` the voidage entries and `interpolation` the interpolation model of `diffusion`."""
     if model == "centre":
         return
     props = os.path.join(folder, "CFD", "constant", "couplingProperties")
     text = open(props).read()
-    text = re.sub(r"^voidFractionModel\s+\w+;", DIFFUSION, text, flags=re.M)
-    text = re.sub(r"^interpolationModel\s+\w+;", "interpolationModel sizeWeighted;", text, flags=re.M)
+    text = re.sub(r"^voidFractionModel\s+\w+;", diffusion, text, flags=re.M)
+    text = re.sub(r"^interpolationModel\s+\w+;", f"interpolationModel {interpolation};", text,
+                  flags=re.M)
     open(props, "w").write(text)
 
 
-def run(case, model, np, folder, binary_end):
+def run(case, model, np, folder, binary_end, **voidage):
+    """Runs tutorial `case` with `model` on `np` ranks in `folder`; `voidage` goes to
+    `set_voidage` (the bed and the sphere)."""
     extra = ["--np", str(np)]
     if case == "binary":
         allrun = os.path.join(ROOT, "tutorials", "binarySegregation", "Allrun")
@@ -69,7 +74,7 @@ def run(case, model, np, folder, binary_end):
     flags = ["--short"] if case == "bed" else []
     sh(["bash", os.path.join(ROOT, "tutorials", tutorial, "Allrun"), "--run-dir", folder,
         "--prepare-only"] + flags + extra, folder + ".prepare.log")
-    set_voidage(folder, model)
+    set_voidage(folder, model, **voidage)
     sh(["bash", os.path.join(folder, "Allrun")] + flags + extra, folder + ".log")
 
 
