@@ -67,6 +67,10 @@ impl<'a> MeshView<'a> {
 /// Checks every entry is finite and `> 0`.
 pub(crate) fn check_positive(what: &'static str, values: &[f64]) -> Result<()> {
     check_finite(what, values)?;
+    // A branch-free pass (vectorised) for the common case; the search only when it fails.
+    if !values.iter().fold(false, |bad, &v| bad | (v <= 0.0)) {
+        return Ok(());
+    }
     match values.iter().position(|&v| v <= 0.0) {
         None => Ok(()),
         Some(index) => Err(CouplingError::InvalidValue {

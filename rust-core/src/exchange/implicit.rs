@@ -2,7 +2,7 @@
 
 use nalgebra::Vector3;
 
-use crate::error::{check_len, CouplingError, Result};
+use crate::error::{check_len, first_non_finite, CouplingError, Result};
 use crate::mesh::MeshView;
 use crate::particles::ParticleView;
 
@@ -123,12 +123,13 @@ pub fn exchange_fields(
     report.explicit_on_particles = explicit_total.into();
     // Finite inputs can still overflow (k / V_c, k v, the sums): no inf reaches the fluid solver.
     let finite = |x: &[f64; 3]| x.iter().all(|c| c.is_finite());
+    let cell_of = |index: usize| index / 3;
     for (what, bad) in [
-        ("ksl", ksl.iter().position(|k| !k.is_finite())),
-        ("us", us.iter().position(|u| !finite(u))),
+        ("ksl", first_non_finite(ksl)),
+        ("us", first_non_finite(us.as_flattened()).map(cell_of)),
         (
             "explicit_source",
-            explicit_source.iter().position(|e| !finite(e)),
+            first_non_finite(explicit_source.as_flattened()).map(cell_of),
         ),
     ] {
         if let Some(index) = bad {

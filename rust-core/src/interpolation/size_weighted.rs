@@ -578,10 +578,15 @@ impl SizeWeighted {
     /// zero for a particle outside the mesh. One search per particle for up to
     /// [`FIELDS_PER_SEARCH`] fields.
     ///
+    /// The fields are not checked cell by cell beforehand (a coupling step would pay a pass over
+    /// every field for the few cells the particles reach): every result is checked instead,
+    /// which a non-finite value in a cell it reads makes non-finite, and only then are the
+    /// fields searched, to name the first bad cell.
+    ///
     /// # Errors
-    /// [`CouplingError::LengthMismatch`], [`CouplingError::InvalidCell`],
-    /// [`CouplingError::NonFinite`] (a field, or a sum). Nothing is written on a field or cell
-    /// error; the outputs may be partly written on a non-finite sum.
+    /// [`CouplingError::LengthMismatch`], [`CouplingError::InvalidCell`] (nothing written),
+    /// [`CouplingError::NonFinite`] (`field` and its first bad cell when a field holds a NaN or
+    /// an infinity, else `partial` and the particle; the outputs may then be partly written).
     pub fn interpolate_vectors(
         particles: &ParticleView,
         index: &CellCentreIndex,
@@ -591,10 +596,16 @@ impl SizeWeighted {
         check_len("outs", fields.len(), outs.len())?;
         for (field, out) in fields.iter().zip(outs.iter()) {
             check_len("field", index.n_cells(), field.len())?;
-            check_finite3("field", field)?;
             check_len("out", particles.len(), out.len())?;
         }
         check_inputs(particles, index, particles.len())?;
+        let named = |error: CouplingError| {
+            fields
+                .iter()
+                .try_for_each(|field| check_finite3("field", field))
+                .err()
+                .unwrap_or(error)
+        };
         for (fields, outs) in fields
             .chunks(FIELDS_PER_SEARCH)
             .zip(outs.chunks_mut(FIELDS_PER_SEARCH))
@@ -609,7 +620,7 @@ impl SizeWeighted {
                 let mut sums = [[0.0; PARTIAL_WIDTH]; FIELDS_PER_SEARCH];
                 add_centres_inside(particles, index, i, fields, &mut sums);
                 for ((sum, field), out) in sums.iter().zip(fields).zip(outs.iter_mut()) {
-                    out[i] = value_from_partial(sum, field, host, i)?;
+                    out[i] = value_from_partial(sum, field, host, i).map_err(named)?;
                 }
             }
         }

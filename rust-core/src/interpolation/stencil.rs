@@ -150,6 +150,7 @@ mod tests {
     use super::*;
     use crate::interpolation::SizeWeighted;
     use crate::test_util::BoxMesh;
+    use crate::CouplingError;
 
     fn field(mesh: &BoxMesh) -> Vec<[f64; 3]> {
         mesh.centres
@@ -254,7 +255,7 @@ mod tests {
 
     /// The serial one-pass form gives the values of the two-step form (partial sums, then
     /// finish) to the bit, for one to four fields (four take two searches), with the exact-hit,
-    /// weighted, host-fallback and off-rank branches; and refuses bad input before writing.
+    /// weighted, host-fallback and off-rank branches; and refuses a bad value it reads.
     #[test]
     fn one_pass_gives_the_two_step_values_bitwise() {
         let (mesh, index) = small_mesh();
@@ -300,12 +301,19 @@ mod tests {
             assert_eq!(one_pass[0][2], fields[0][2], "the host value");
             assert_eq!(one_pass[0][3], [0.0; 3], "off this rank");
         }
+        // A bad value in a cell that a particle reads (particle 2's host) is refused, naming
+        // the field and the cell (the fields are searched only once a result is bad).
         let mut bad = field(&mesh);
-        bad[3][1] = f64::INFINITY;
+        bad[2][1] = f64::INFINITY;
         let mut out = vec![[9.0; 3]; n];
         let refs = [bad.as_slice()];
-        assert!(SizeWeighted::interpolate_vectors(&view, &index, &refs, &mut [&mut out]).is_err());
-        assert_eq!(out, vec![[9.0; 3]; n], "nothing written");
+        assert_eq!(
+            SizeWeighted::interpolate_vectors(&view, &index, &refs, &mut [&mut out]),
+            Err(CouplingError::NonFinite {
+                what: "field",
+                index: 2
+            })
+        );
     }
 
     #[test]

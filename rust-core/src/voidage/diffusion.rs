@@ -291,15 +291,21 @@ impl DiffusionVoidage {
         let coarse = |i: usize| is_coarse(particles, topology, threshold, i);
         // A non-finite PCM solid fraction (particle volumes that overflow) would turn into NaN in
         // the diffusion: it is signalled to every rank through the d_max reduction (+inf), so that
-        // all ranks return the error before any other collective call.
-        let bad_cell = first_non_finite(fluid_fraction);
+        // all ranks return the error before any other collective call. A serial run without a
+        // coarse particle leaves the check to the bounding (the same error, no diffusion before).
+        let coarse_d_max = (0..particles.len())
+            .filter(|&i| coarse(i))
+            .map(|i| particles.diameter(i))
+            .fold(0.0_f64, f64::max);
+        let bad_cell = if coarse_d_max == 0.0 && processor.is_empty() {
+            None
+        } else {
+            first_non_finite(fluid_fraction)
+        };
         let local_d_max = if bad_cell.is_some() {
             f64::INFINITY
         } else {
-            (0..particles.len())
-                .filter(|&i| coarse(i))
-                .map(|i| particles.diameter(i))
-                .fold(0.0_f64, f64::max)
+            coarse_d_max
         };
         let d_max = halo.reduce_max(local_d_max);
         if !d_max.is_finite() {
@@ -467,6 +473,8 @@ impl DiffusionVoidage {
     /// a weighted mean of old ones (the update has non-negative coefficients). Returns the number
     /// of sub-steps per field. Serial.
     ///
+    /// A no-op (returning 0, the fields not read) if the last compute skipped the diffusion.
+    ///
     /// # Errors
     /// As [`DiffusionVoidage::smooth_cell_field`]; [`CouplingError::InvalidValue`] for Ksl < 0;
     /// [`CouplingError::NonFinite`] (`ksl`, or `ksl us` for the momentum density) if a smoothed
@@ -521,6 +529,11 @@ impl DiffusionVoidage {
         let n_cells = topology.n_cells();
         check_len("ksl", n_cells, ksl.len())?;
         check_len("us", n_cells, us.len())?;
+        // No diffusion in the last compute (no coarse particle): the fields stay as they are,
+        // unread, so that the step costs what it does under `centre`.
+        if self.last_tau == 0.0 {
+            return Ok(0);
+        }
         // One pass for the common case (all finite, Ksl >= 0); the checks one by one name the
         // first bad value. It also sees whether Us is non-zero anywhere Ksl is 0.
         let (valid, stray_us) = exchange_inputs_look_valid(ksl, us);
@@ -535,9 +548,6 @@ impl DiffusionVoidage {
                     valid: "[0, inf) kg/(m3 s)",
                 });
             }
-        }
-        if self.last_tau == 0.0 {
-            return Ok(0);
         }
         check_len("gamma", n_cells, self.gamma.len())?;
         self.size_for(n_cells, self.class_of.len(), processor.len());

@@ -541,19 +541,24 @@ pub(crate) fn plan_diffusion(
         scratch.step_over_volume_of = dtau;
     }
 
-    let local = adjacency
-        .is_some_and(|adj| reach_of_support(adj, topology, processor, support, steps, scratch));
     // Few seeds, apart: composed from their unit responses. Serial meshes only (a rank without
     // processor faces has no halo partner: its sub-steps exchange nothing), so the rank's
-    // sweeps need nothing from another rank; a single seed cannot overlap another.
+    // sweeps need nothing from another rank; a single seed cannot overlap another, and needs
+    // no search of its reach.
+    let composable = !scratch.sweep_only && processor.is_empty();
+    let reach = adjacency.map_or(Reach::Mesh, |adj| {
+        reach_of_support(
+            adj, topology, processor, support, steps, composable, scratch,
+        )
+    });
     let n_seeds = scratch.seeds.len();
-    let responses = local
-        && !scratch.sweep_only
-        && processor.is_empty()
-        && (n_seeds == 1
-            || (n_seeds <= responses::MAX_SEEDS
-                && n_seeds as f64 * responses::octahedron_cells(steps)
-                    <= responses::OVERLAP_LIMIT * scratch.active_cells.len() as f64));
+    let local = reach != Reach::Mesh;
+    let responses = reach == Reach::Single
+        || (reach == Reach::Local
+            && composable
+            && n_seeds <= responses::MAX_SEEDS
+            && n_seeds as f64 * responses::octahedron_cells(steps)
+                <= responses::OVERLAP_LIMIT * scratch.active_cells.len() as f64);
     Ok(DiffusionPlan {
         steps,
         local,
@@ -991,18 +996,32 @@ fn pack_rows(
     }
 }
 
+/// What [`reach_of_support`] found.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Reach {
+    /// Too many cells within reach: sweep the whole mesh.
+    Mesh,
+    /// The cells within reach are listed (`active_cells`).
+    Local,
+    /// One non-zero cell, to be composed from its response (nothing listed).
+    Single,
+}
+
 /// Lists the cells within `steps` face layers of the non-zero cells and of the processor-face
 /// cells (breadth first over `adjacency`, so in order of depth) and how many are within each
-/// number of layers. Returns `false` (use the whole mesh) when more than half of the cells are
-/// within reach.
+/// number of layers: [`Reach::Local`], or [`Reach::Mesh`] (use the whole mesh) when more than
+/// half of the cells are within reach. With `single_composes`, a field with one non-zero cell
+/// gives [`Reach::Single`] without the search.
+#[allow(clippy::too_many_arguments)]
 fn reach_of_support(
     adjacency: &CellFaces,
     topology: &MeshTopology,
     processor: &ProcessorFaces,
     field: &[f64],
     steps: usize,
+    single_composes: bool,
     scratch: &mut DiffusionScratch,
-) -> bool {
+) -> Reach {
     let n_cells = topology.n_cells();
     let limit = n_cells / 2;
     let steps = u32::try_from(steps).unwrap_or(u32::MAX);
@@ -1029,17 +1048,22 @@ fn reach_of_support(
             if a != 0.0 {
                 if seeds.len() + processor.len() >= most_seeds {
                     *reach_of = None;
-                    return false;
+                    return Reach::Mesh;
                 }
                 seeds.push((b * BLOCK + i) as u32);
             }
         }
     }
+    // One seed to be composed from its response: its reach is not needed (`active_cells` stays
+    // that of `reach_seeds`).
+    if single_composes && seeds.len() == 1 {
+        return Reach::Single;
+    }
     // The same seeds as the last search on this mesh (a particle that stays in its cell): the
     // same reach.
     let key = (adjacency.id(), steps);
     if *reach_of == Some(key) && seeds == reach_seeds {
-        return true;
+        return Reach::Local;
     }
     *reach_of = None;
     *reach_version += 1;
@@ -1091,7 +1115,7 @@ fn reach_of_support(
         }
     }
     if too_many {
-        return false;
+        return Reach::Mesh;
     }
     // reach_end[d]: how many listed cells are within d layers.
     reach_end.clear();
@@ -1103,7 +1127,7 @@ fn reach_of_support(
         reach_end[d] += reach_end[d - 1];
     }
     *reach_of = Some(key);
-    true
+    Reach::Local
 }
 
 #[cfg(test)]
