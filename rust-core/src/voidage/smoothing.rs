@@ -406,8 +406,8 @@ pub(crate) struct DiffusionPlan {
     steps: usize,
     local: bool,
     paper: bool,
-    /// Composed from the unit responses of the seeds (`responses`) instead of swept.
-    responses: bool,
+    /// Composed from the unit responses of the seeds (`responses.rs`) instead of swept.
+    composed: bool,
 }
 
 impl DiffusionPlan {
@@ -415,7 +415,7 @@ impl DiffusionPlan {
     /// zero outside [`DiffusionScratch::seeds`], and [`DiffusionScratch::covered`] lists the
     /// cells the result can be non-zero in.
     pub(crate) fn composed(&self) -> bool {
-        self.responses
+        self.composed
     }
 }
 
@@ -442,7 +442,7 @@ pub(crate) fn plan_diffusion(
         steps: 0,
         local: false,
         paper: false,
-        responses: false,
+        composed: false,
     };
     if tau == 0.0 {
         return Ok(idle);
@@ -552,8 +552,9 @@ pub(crate) fn plan_diffusion(
         )
     });
     let n_seeds = scratch.seeds.len();
-    let local = reach != Reach::Mesh;
-    let responses = reach == Reach::Single
+    // `local`: the cells within reach are listed for the narrow-band sweep.
+    let local = reach == Reach::Local;
+    let composed = reach == Reach::Single
         || (reach == Reach::Local
             && composable
             && n_seeds <= responses::MAX_SEEDS
@@ -563,7 +564,7 @@ pub(crate) fn plan_diffusion(
         steps,
         local,
         paper,
-        responses,
+        composed,
     })
 }
 
@@ -773,9 +774,9 @@ pub(crate) fn run_diffusion<const N: usize>(
         steps,
         local,
         paper,
-        responses,
+        composed,
     } = plan;
-    if let (true, Some(adjacency)) = (responses, adjacency) {
+    if let (true, Some(adjacency)) = (composed, adjacency) {
         let key = (
             adjacency.id(),
             scratch.conductance_version,
