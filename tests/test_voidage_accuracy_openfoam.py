@@ -90,6 +90,13 @@ def test_every_model_conserves_the_particle_volume(result):
         assert int(r["particles"]) == len(result["centres"]), name
 
 
+def test_a_blockmesh_box_is_swept_as_a_grid(result):
+    # The serial diffusion recognises the blockMesh box as an (i, j, k) grid and gathers its
+    # sweeps by axis; the two-rank run below gives the same numbers.
+    assert f"whole-mesh sweeps gathered by axis on the {N} x {N} x {N} grid of cells" \
+        in result["log"]
+
+
 def test_centre_is_host_cell_particle_volume_over_cell_volume(result):
     centres = result["centres"]
     ijk = np.floor(centres / H).astype(int)
@@ -153,7 +160,11 @@ def test_two_ranks_give_the_serial_numbers(result, tmp_path):
     case = tmp_path / "np2"
     shutil.copytree(result["case"], case, ignore=shutil.ignore_patterns("postProcessing", "0"))
     run(["decomposePar", "-force"], case)
-    run(["mpirun", "-np", "2", UTILITY, "-parallel"], case, timeout=120)
+    _, log = run(["mpirun", "-np", "2", UTILITY, "-parallel"], case, timeout=120)
+    # decomposePar's simple split keeps each rank's cells in (i, j, k) order: a 6 x 12 x 12
+    # grid on the master, gathered by axis with its processor faces added after.
+    assert ("whole-mesh sweeps gathered by axis on this rank's 6 x 12 x 12 grid of cells, "
+            "the processor faces added after") in log
     rows = {r["configuration"]: r for r in
             vao.read_csv(case / "postProcessing" / "voidageAccuracy" / "results.csv")}
     for name, serial in result["rows"].items():

@@ -884,10 +884,12 @@ fn report(
     if let (Some(tc), Some(td)) = (t(2.0, "centre"), t(2.0, &diff)) {
         checks.push(format!(
             "- cost, 29 791 cells, 5000 particles of d/h = 2: centre {tc:.0} us, {diff} {td:.0} \
-             us per coupling step: {:.1} x centre for the voidage stage alone (2 x is NOT met \
-             there: each explicit sub-step is a sweep over all faces; within a whole coupled \
-             time step, DEM and the fluid solve dominate)",
-            td / tc
+             us per coupling step: {:.1} x centre for the voidage stage alone (<= 2 x: {}; \
+             the PCM deposit and bounding alone cost what centre does, and each explicit \
+             sub-step passes over every cell; within a whole coupled time step, DEM and the \
+             fluid solve dominate)",
+            td / tc,
+            if td <= 2.0 * tc { "yes" } else { "no" }
         ));
     }
     if let (Some(tc), Some(td)) = (t(0.1, "centre"), t(0.1, &diff)) {

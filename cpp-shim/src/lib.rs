@@ -130,6 +130,10 @@ pub mod ffi {
             us: &mut [f64],
         ) -> Result<usize>;
 
+        /// How the diffusion's whole-mesh sweeps go on this rank's mesh (empty for the other
+        /// models), for the solver log.
+        fn diffusion_sweeps(self: &Voidage) -> String;
+
         /// Divided voidage (29 satellite points per particle).
         fn new_divided_voidage(alpha_min: f64) -> Result<Box<Voidage>>;
         /// Satellite offsets in particle radii, 3 x 29 values.

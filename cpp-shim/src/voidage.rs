@@ -201,6 +201,24 @@ impl Voidage {
         })
     }
 
+    /// How the diffusion's whole-mesh sweeps go on this rank's mesh, for the solver log
+    /// (empty for the other models).
+    pub fn diffusion_sweeps(&self) -> String {
+        let Voidage::Diffusion(d) = self else {
+            return String::new();
+        };
+        match (d.mesh.grid_extents(), d.mesh.processor().is_empty()) {
+            (Some([nx, ny, nz]), true) => {
+                format!("gathered by axis on the {nx} x {ny} x {nz} grid of cells")
+            }
+            (Some([nx, ny, nz]), false) => format!(
+                "gathered by axis on this rank's {nx} x {ny} x {nz} grid of cells, the processor \
+                 faces added after"
+            ),
+            (None, _) => "face by face (the cells do not form one (i, j, k) grid)".to_owned(),
+        }
+    }
+
     #[allow(clippy::too_many_arguments)]
     pub fn compute_divided(
         &mut self,

@@ -6,6 +6,7 @@
 //! COUPLING_BENCH_MAX_N=100000 cargo bench -p coupling-core --bench kernels   # N_p, N_c <= 1e5
 //! COUPLING_BENCH_QUICK=1 cargo bench -p coupling-core --bench kernels        # N <= 1e4, smoke test
 //! cargo bench -p coupling-core --bench kernels -- pcm         # one group (criterion filter)
+//! cargo bench -p coupling-core --bench kernels -- grid_sweep  # grid against face sweep
 //! /usr/bin/python3 rust-core/benches/report.py                # tables -> docs/performance.md
 //! ```
 //!
@@ -751,6 +752,47 @@ fn diffusion(c: &mut Criterion, meta: &mut Meta) {
     }
 }
 
+/// The whole-mesh sweep gathered on an (i, j, k) grid against the face-by-face sweep of the
+/// same mesh (two faces swapped, so that its face order is not the grid's): the accuracy
+/// benchmark's dense scene, 31^3 cells, 5000 particles of d / h = 2 (all coarse), `paper`,
+/// b = 1.5 (15 sub-steps), on the solver's own mesh (`compute_on`). Both give the same bits.
+fn grid_sweep(c: &mut Criterion) {
+    use coupling_core::voidage::{DiffusionMesh, ProcessorFaces, SerialHalo};
+    let mesh = BoxMesh::cubic([31, 31, 31], H);
+    let mut rng = SplitMix64::new(0x6121D);
+    let cl = random_cloud(&mesh, 5000, COARSE, COARSE, 1, &mut rng);
+    let p = cl.view();
+    let (mut owner, mut neighbour) = (mesh.owner.clone(), mesh.neighbour.clone());
+    owner.swap(0, 1);
+    neighbour.swap(0, 1);
+    let shuffled = coupling_core::MeshTopology::new(
+        &owner,
+        &neighbour,
+        &mesh.coefficient,
+        &mesh.volumes,
+        &mesh.sizes,
+    )
+    .unwrap();
+    let mut g = c.benchmark_group("grid_sweep");
+    for (id, topology) in [("grid", mesh.topology()), ("faces", shuffled)] {
+        let dmesh = DiffusionMesh::new(&topology, &ProcessorFaces::default()).unwrap();
+        assert_eq!(dmesh.grid_extents().is_some(), id == "grid");
+        let mut model = DiffusionVoidage::new(0.01, 1.5, 0.2, 1, DiffusionForm::Paper).unwrap();
+        let mut alpha = vec![0.0; mesh.n_cells()];
+        let mut pa = vec![0.0; cl.len()];
+        g.bench_function(BenchmarkId::from_parameter(id), |b| {
+            b.iter(|| {
+                black_box(
+                    model
+                        .compute_on(&p, &dmesh, &mut SerialHalo, &mut alpha, &mut pa)
+                        .unwrap(),
+                )
+            });
+        });
+    }
+    g.finish();
+}
+
 /// The per-mesh setup that the solver does once: the cell-centre index.
 fn setup(c: &mut Criterion, meta: &mut Meta) {
     for &nc in CELL_COUNTS.iter().filter(|&&n| n <= max_n()) {
@@ -875,6 +917,7 @@ fn main() {
     grid(&mut c, &mut meta);
     particles_only(&mut c, &mut meta);
     diffusion(&mut c, &mut meta);
+    grid_sweep(&mut c);
     setup(&mut c, &mut meta);
     c.final_summary();
 }

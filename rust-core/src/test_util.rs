@@ -44,6 +44,7 @@ pub(crate) fn rel_close(a: f64, b: f64, tol: f64) -> bool {
 }
 
 /// Owned Cartesian box of nx * ny * nz cubic cells of size h (zero-flux boundary).
+#[derive(Clone)]
 pub(crate) struct BoxMesh {
     pub owner: Vec<i32>,
     pub neighbour: Vec<i32>,

@@ -218,7 +218,10 @@ Foam::voidFractionModels::diffusion::diffusion
     model_(makeDiffusion(couplingDict.subDict("diffusionProps"), mesh, halo_.patches())),
     smoothExchange_(couplingDict.subDict("diffusionProps").getOrDefault<bool>("smoothExchange", true)),
     loggedSubsteps_(-1)
-{}
+{
+    Info<< "diffusion voidage: whole-mesh sweeps " << std::string(model_->diffusion_sweeps()).c_str()
+        << endl;
+}
 
 
 Foam::voidageTotals Foam::voidFractionModels::diffusion::compute

@@ -9,6 +9,7 @@
 
 use std::sync::atomic::{AtomicU64, Ordering};
 
+use super::tensor_grid::TensorGrid;
 use crate::error::{check_finite, check_len, CouplingError, Result};
 use crate::mesh::check_positive;
 use crate::voidage::MeshTopology;
@@ -114,6 +115,8 @@ pub(crate) struct CellFaces {
     faces: Vec<u32>,
     /// The cell across each entry's face.
     other: Vec<u32>,
+    /// The (i, j, k) grid the faces form, if they do (a blockMesh box).
+    grid: Option<TensorGrid>,
 }
 
 impl CellFaces {
@@ -145,12 +148,18 @@ impl CellFaces {
             start,
             faces,
             other,
+            grid: TensorGrid::detect(topology),
         }
     }
 
     /// Identity of the mesh these rows were built from.
     pub(crate) fn id(&self) -> u64 {
         self.id
+    }
+
+    /// The (i, j, k) grid of the mesh, if its faces form one.
+    pub(crate) fn grid(&self) -> Option<&TensorGrid> {
+        self.grid.as_ref()
     }
 
     /// Entries of cell `c`.
@@ -247,6 +256,14 @@ impl DiffusionMesh {
     /// Internal faces of each cell.
     pub(crate) fn adjacency(&self) -> &CellFaces {
         &self.adjacency
+    }
+
+    /// Cells along each axis when the internal faces form an (i, j, k) grid (a single-block
+    /// blockMesh box, in OpenFOAM's face order): the serial whole-mesh sweeps then gather each
+    /// cell's rate by axis (`tensor_grid.rs`) instead of going face by face. `None` otherwise.
+    #[must_use]
+    pub fn grid_extents(&self) -> Option<[usize; 3]> {
+        self.adjacency.grid().map(TensorGrid::extents)
     }
 
     /// Cell volumes, m^3.

@@ -13,6 +13,7 @@ pub mod divided;
 pub mod halo;
 mod responses;
 mod smoothing;
+mod tensor_grid;
 
 pub use bounding::VoidageReport;
 pub use centre::CentreVoidage;

@@ -4,6 +4,7 @@
 
 use super::halo::{CellFaces, Halo, ProcessorFaces, SerialHalo};
 use super::responses::{self, Operator, UnitResponses};
+use super::tensor_grid::GridScratch;
 use crate::error::{check_finite, check_len, CouplingError, Result};
 use crate::mesh::check_positive;
 
@@ -227,6 +228,8 @@ pub struct DiffusionScratch {
     responses: UnitResponses,
     /// Every plan sweeps (no unit responses): for comparisons and benchmarks.
     sweep_only: bool,
+    /// Conductances by axis and the gathered field of the whole-mesh sweep on a grid.
+    grid: GridScratch,
 }
 
 /// Identity of the conductances held by a [`DiffusionScratch`].
@@ -796,6 +799,23 @@ pub(crate) fn run_diffusion<const N: usize>(
             .diffuse(key, operator, &scratch.seeds, field);
         return steps;
     }
+    // The whole serial mesh on an (i, j, k) grid: gathered cell by cell, the same bits.
+    if let (false, true, Some(adjacency)) = (local, processor.is_empty(), adjacency) {
+        if let Some(grid) = adjacency.grid() {
+            let n_cells = field.len();
+            let key = (adjacency.id(), scratch.conductance_version);
+            scratch
+                .grid
+                .set_conductances(grid, n_cells, &scratch.faces, key);
+            let gamma = paper.then_some(gamma);
+            for _ in 0..steps {
+                scratch
+                    .grid
+                    .substep(grid, gamma, &scratch.step_over_volume, field);
+            }
+            return steps;
+        }
+    }
     let (n_cells, n_processor) = (field.len(), processor.len());
     grow(&mut scratch.rate, N * n_cells);
     grow(&mut scratch.weighted, N * n_cells);
@@ -818,8 +838,16 @@ pub(crate) fn run_diffusion<const N: usize>(
         row_entries,
         rows_of,
         rate_dirty,
+        grid: grid_scratch,
         ..
     } = scratch;
+    // A rank of a decomposed grid (a box split by decomposePar's `simple`, whose ranks keep
+    // the (i, j, k) order): the internal faces' rates gathered by axis, the same bits.
+    let grid = adjacency.filter(|_| !local).and_then(|adjacency| {
+        let grid = adjacency.grid()?;
+        grid_scratch.set_conductances(grid, n_cells, faces, (adjacency.id(), *conductance_version));
+        Some(grid)
+    });
     let adjacency = adjacency.filter(|_| local);
     if let Some(adjacency) = adjacency {
         let version = (*reach_version, *conductance_version);
@@ -847,8 +875,9 @@ pub(crate) fn run_diffusion<const N: usize>(
         // seeds, so only the cells within `step + 1` layers (a prefix of the breadth-first
         // list) can get a non-zero rate, and Gamma a is non-zero only within `step` layers.
         let live = |layers: usize| &active_cells[..reach_end[layers.min(steps)]];
-        // The face flux is k (s_N - s_P) with s = Gamma a (`paper`) or s = a.
-        if paper {
+        // The face flux is k (s_N - s_P) with s = Gamma a (`paper`) or s = a; a grid gathers
+        // from its own padded copy of s.
+        if paper && grid.is_none() {
             let scale = |w: &mut [f64; N], g: f64, a: &[f64; N]| {
                 for j in 0..N {
                     w[j] = g * a[j];
@@ -866,7 +895,9 @@ pub(crate) fn run_diffusion<const N: usize>(
             }
         }
         let source: &[[f64; N]] = if paper { weighted } else { field };
-        if adjacency.is_some() {
+        if let Some(grid) = grid {
+            grid_scratch.internal_rates(grid, paper.then_some(gamma), field, rate);
+        } else if adjacency.is_some() {
             gather_face_fluxes(live(step + 1), row_start, row_entries, source, rate);
         } else {
             add_face_fluxes(faces.iter().copied(), source, rate);
@@ -1356,6 +1387,117 @@ mod tests {
                         updated,
                         "{label}, round {round}"
                     );
+                }
+            }
+        }
+    }
+
+    /// The whole-mesh sweep gathered on an (i, j, k) grid (`tensor_grid.rs`) is the face
+    /// sweep to the bit: both forms, a Gamma with jumps, a graded box (every face and cell its
+    /// own coefficient and volume), a box one cell thick (two axes), serial and as a rank of a
+    /// decomposed mesh (processor faces on two sides, so that corner cells have two), and four
+    /// components at once (`smoothExchange`) against each component alone.
+    #[test]
+    fn grid_sweep_equals_the_face_sweep() {
+        use super::super::halo::DiffusionMesh;
+        let mut rng = crate::test_util::SplitMix64::new(17);
+        let mut graded = BoxMesh::new(9, 7, 6, 0.01);
+        for c in graded.coefficient.iter_mut() {
+            *c *= rng.range(0.5, 2.0);
+        }
+        for v in graded.volumes.iter_mut() {
+            *v *= rng.range(0.5, 2.0);
+        }
+        for m in [
+            BoxMesh::new(11, 9, 8, 0.01),
+            graded,
+            BoxMesh::new(13, 10, 1, 0.01),
+        ] {
+            let topo = m.topology();
+            let n = m.volumes.len();
+            let [nx, _, nz] = m.dims;
+            // Processor faces on the +x side and, where there is a third axis, the -z side;
+            // FixedHalo's remote values repeat every 5 faces, so the count is a multiple of 5
+            // (then each component sees the same values alone as in a block of four).
+            let mut processor_cells: Vec<i32> = (0..n)
+                .filter(|&c| c % nx == nx - 1 || (nz > 1 && c < n / nz))
+                .map(|c| c as i32)
+                .collect();
+            processor_cells.truncate(processor_cells.len() / 5 * 5);
+            let processor_coefficient: Vec<f64> = processor_cells
+                .iter()
+                .map(|_| rng.range(0.005, 0.02))
+                .collect();
+            let decomposed = ProcessorFaces {
+                cells: &processor_cells,
+                coefficient: &processor_coefficient,
+            };
+            let gamma: Vec<f64> = (0..n)
+                .map(|_| if rng.unit() < 0.6 { 1.0 } else { 1e-3 })
+                .collect();
+            // Dense enough that the plan sweeps the whole mesh.
+            let start: Vec<[f64; 4]> = (0..n)
+                .map(|_| [rng.unit(), rng.range(-1.0, 1.0), 0.0, rng.unit() * 1e-9])
+                .collect();
+            let support: Vec<f64> = start.iter().map(|e| e[0] + 1.0).collect();
+            for processor in [ProcessorFaces::default(), decomposed] {
+                let mesh = DiffusionMesh::new(&topo, &processor).unwrap();
+                assert!(mesh.adjacency().grid().is_some(), "{:?}", m.dims);
+                for form in [DiffusionForm::Paper, DiffusionForm::Conservative] {
+                    let label =
+                        format!("{:?} {form:?}, {} processor faces", m.dims, processor.len());
+                    let mut together = start.clone();
+                    let mut scratch = DiffusionScratch::new();
+                    let plan = plan_diffusion(
+                        &mesh.topology(),
+                        &mesh.processor(),
+                        Some(mesh.adjacency()),
+                        &mut FixedHalo,
+                        &gamma,
+                        None,
+                        form,
+                        4e-4,
+                        1,
+                        &support,
+                        &mut scratch,
+                    )
+                    .unwrap();
+                    assert!(!plan.local && !plan.composed && plan.steps > 5, "{label}");
+                    run_diffusion(
+                        &mesh.processor(),
+                        Some(mesh.adjacency()),
+                        &mut FixedHalo,
+                        &gamma,
+                        plan,
+                        &mut together,
+                        &mut scratch,
+                    );
+                    for j in 0..4 {
+                        // The face sweep: no cell rows, so no grid.
+                        let mut alone: Vec<f64> = start.iter().map(|e| e[j]).collect();
+                        let steps = diffuse(
+                            &topo,
+                            &processor,
+                            None,
+                            &mut FixedHalo,
+                            &gamma,
+                            None,
+                            form,
+                            4e-4,
+                            1,
+                            &mut alone,
+                            &mut DiffusionScratch::new(),
+                        )
+                        .unwrap();
+                        assert_eq!(steps, plan.steps, "{label}");
+                        for c in 0..n {
+                            assert_eq!(
+                                together[c][j].to_bits(),
+                                alone[c].to_bits(),
+                                "{label}, component {j}, cell {c}"
+                            );
+                        }
+                    }
                 }
             }
         }

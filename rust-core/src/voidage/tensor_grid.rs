@@ -1,0 +1,292 @@
+//! The whole-mesh diffusion sweep on a mesh whose cells form an (i, j, k) grid: a blockMesh box,
+//! graded or not, as in the fluidised bed and the a-priori benchmark.
+//!
+//! The face sweep of [`run_diffusion`](super::smoothing) scatters each face's flux into its two
+//! cells through the face list: two dependent read-modify-writes per face at addresses the CPU
+//! cannot predict. On a grid, the faces of cell c are those to c -/+ s_x, s_y, s_z (the strides
+//! of the three axes), so each cell can gather its rate from arrays read in sequence, which
+//! the compiler turns into vector code.
+//!
+//! **Same bits as the face sweep.** OpenFOAM lists internal faces in upper-triangular order (by
+//! owner, then by neighbour); the sweep therefore adds to cell c the fluxes of its faces in the
+//! order -s_z, -s_y, -s_x, +s_x, +s_y, +s_z (the faces it is neighbour of have smaller owners).
+//! The gather adds them in that order, starting from +0, as k (w_other - w_c): the sweep's
+//! -(k (w_c - w_other)) exactly (x - y is -(y - x), k (-x) is -(k x)). A missing face (at a
+//! wall, or a missing axis, stride 0) adds k = 0 times a finite difference, a signed zero,
+//! which leaves a sum that is never -0 unchanged. So the result equals the face sweep to the
+//! bit; a mesh that is not a grid in that order is swept face by face.
+
+use super::smoothing::MeshTopology;
+
+/// The grid a mesh's internal faces form, when they do.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub(crate) struct TensorGrid {
+    /// Cell-index strides of the axes, increasing; 0 for an axis of one cell (no faces).
+    strides: [usize; 3],
+    /// Number of cells along each axis.
+    extents: [usize; 3],
+}
+
+impl TensorGrid {
+    /// The grid of `topology` if its internal faces are exactly those of an (i, j, k) grid of
+    /// its cells (cell index i + n_i (j + n_j k)), listed in upper-triangular order; else `None`.
+    /// One pass over the faces.
+    pub(crate) fn detect(topology: &MeshTopology) -> Option<Self> {
+        let n_cells = topology.n_cells();
+        let n_faces = topology.n_faces();
+        if n_faces == 0 {
+            return None;
+        }
+        // The distinct index differences across the faces: the strides.
+        let mut strides: Vec<usize> = Vec::with_capacity(3);
+        for f in 0..n_faces {
+            let (o, n) = (topology.owner[f], topology.neighbour[f]);
+            if n <= o {
+                return None;
+            }
+            let delta = (n - o) as usize;
+            if !strides.contains(&delta) {
+                if strides.len() == 3 {
+                    return None;
+                }
+                strides.push(delta);
+            }
+        }
+        strides.sort_unstable();
+        if strides[0] != 1 {
+            return None;
+        }
+        // Extent of each axis: the next stride over this one (the cell count for the last).
+        let m = strides.len();
+        let mut extents = [1usize; 3];
+        for a in 0..m {
+            let next = if a + 1 < m { strides[a + 1] } else { n_cells };
+            if next % strides[a] != 0 || next / strides[a] < 2 {
+                return None;
+            }
+            extents[a] = next / strides[a];
+        }
+        // Every face joins a cell to its upper neighbour along one axis, inside the grid, in
+        // upper-triangular order (so none comes twice), and there are as many as the grid has.
+        let mut expected = 0;
+        for &e in &extents[..m] {
+            expected += n_cells / e * (e - 1);
+        }
+        if expected != n_faces {
+            return None;
+        }
+        let mut previous = (-1_i64, -1_i64);
+        for f in 0..n_faces {
+            let (o, n) = (topology.owner[f] as usize, topology.neighbour[f] as usize);
+            let current = (o as i64, n as i64);
+            if current <= previous {
+                return None;
+            }
+            previous = current;
+            let a = strides[..m].iter().position(|&s| s == n - o)?;
+            if (o / strides[a]) % extents[a] + 1 >= extents[a] {
+                return None;
+            }
+        }
+        let mut padded = [0usize; 3];
+        padded[..m].copy_from_slice(&strides);
+        Some(Self {
+            strides: padded,
+            extents,
+        })
+    }
+
+    /// Cells along each axis (1 for a missing axis).
+    pub(crate) fn extents(&self) -> [usize; 3] {
+        self.extents
+    }
+
+    /// Largest stride: the padding on each side of the gathered arrays.
+    fn pad(&self) -> usize {
+        self.strides[2].max(self.strides[1]).max(self.strides[0])
+    }
+
+    /// The axis of the face from `owner` to `neighbour` (valid after [`TensorGrid::detect`]).
+    fn axis_of(&self, owner: u32, neighbour: u32) -> usize {
+        let delta = (neighbour - owner) as usize;
+        if delta == self.strides[0] {
+            0
+        } else if delta == self.strides[1] {
+            1
+        } else {
+            2
+        }
+    }
+}
+
+/// Scratch of the grid sweep: the face conductances by axis and the field gathered from,
+/// both padded so that every cell reads its six neighbours without a test.
+#[derive(Debug, Clone, Default)]
+pub(crate) struct GridScratch {
+    /// conductance[a][pad + c]: the face from c to c + s_a (0 where there is none).
+    conductance: [Vec<f64>; 3],
+    /// What `conductance` was made from: (mesh, conductance version).
+    conductance_of: Option<(u64, u64)>,
+    /// The gathered field Gamma a (`paper`) or a, at pad + c; zero in the padding.
+    source: Vec<f64>,
+}
+
+impl GridScratch {
+    /// Lays the face conductances `faces` (owner, neighbour, k) out by axis, unless they are
+    /// those of `key` already.
+    pub(crate) fn set_conductances(
+        &mut self,
+        grid: &TensorGrid,
+        n_cells: usize,
+        faces: &[(u32, u32, f64)],
+        key: (u64, u64),
+    ) {
+        if self.conductance_of == Some(key) {
+            return;
+        }
+        let pad = grid.pad();
+        for k in &mut self.conductance {
+            k.clear();
+            k.resize(n_cells + pad, 0.0);
+        }
+        for &(o, n, k) in faces {
+            self.conductance[grid.axis_of(o, n)][pad + o as usize] = k;
+        }
+        self.conductance_of = Some(key);
+    }
+
+    /// One explicit sub-step over the whole grid of a serial mesh: field_c += dtau / V_c
+    /// sum_f k_f (s_other - s_c), with s = Gamma a (`gamma`) or a, summed in the face sweep's
+    /// order (module doc). `set_conductances` must have been called for this operator.
+    pub(crate) fn substep<const N: usize>(
+        &mut self,
+        grid: &TensorGrid,
+        gamma: Option<&[f64]>,
+        step_over_volume: &[f64],
+        field: &mut [[f64; N]],
+    ) {
+        self.gather_source(grid, gamma, field);
+        let step_over_volume = &step_over_volume[..field.len()];
+        self.sum_rates(grid, field.len(), |c, r: [f64; N]| {
+            let s = step_over_volume[c];
+            for j in 0..N {
+                field[c][j] += r[j] * s;
+            }
+        });
+    }
+
+    /// The internal faces' part of a sub-step on a rank of a decomposed mesh: rate_c = sum_f
+    /// k_f (s_other - s_c) over the internal faces, in the face sweep's order, so that the
+    /// processor faces' fluxes can then be added and the field updated as the sweep does.
+    pub(crate) fn internal_rates<const N: usize>(
+        &mut self,
+        grid: &TensorGrid,
+        gamma: Option<&[f64]>,
+        field: &[[f64; N]],
+        rate: &mut [[f64; N]],
+    ) {
+        self.gather_source(grid, gamma, field);
+        let rate = &mut rate[..field.len()];
+        self.sum_rates(grid, field.len(), |c, r| rate[c] = r);
+    }
+
+    /// The padded field the rates are gathered from: Gamma a (`gamma`) or a.
+    fn gather_source<const N: usize>(
+        &mut self,
+        grid: &TensorGrid,
+        gamma: Option<&[f64]>,
+        field: &[[f64; N]],
+    ) {
+        let n = field.len();
+        let pad = grid.pad();
+        let len = N * (n + 2 * pad);
+        if self.source.len() != len {
+            self.source.clear();
+            self.source.resize(len, 0.0);
+        }
+        let inner = &mut self.source.as_chunks_mut::<N>().0[pad..pad + n];
+        match gamma {
+            Some(gamma) => {
+                for ((s, a), &g) in inner.iter_mut().zip(field).zip(gamma) {
+                    for j in 0..N {
+                        s[j] = g * a[j];
+                    }
+                }
+            }
+            None => inner.copy_from_slice(field),
+        }
+    }
+
+    /// Hands each cell's rate sum_f k_f (s_other - s_c) to `sink`, in cell order.
+    #[inline]
+    fn sum_rates<const N: usize>(
+        &self,
+        grid: &TensorGrid,
+        n: usize,
+        mut sink: impl FnMut(usize, [f64; N]),
+    ) {
+        let pad = grid.pad();
+        let source = &self.source.as_chunks::<N>().0;
+        let [sx, sy, sz] = grid.strides;
+        // Each slice is cell-aligned: index c of `lower_x` is cell c - s_x, and so on.
+        let at = |offset: usize| &source[offset..offset + n];
+        let (lower_z, lower_y, lower_x) = (at(pad - sz), at(pad - sy), at(pad - sx));
+        let (upper_x, upper_y, upper_z) = (at(pad + sx), at(pad + sy), at(pad + sz));
+        let centre = at(pad);
+        let k = |a: usize, offset: usize| &self.conductance[a][offset..offset + n];
+        let (k_lower_z, k_lower_y, k_lower_x) = (k(2, pad - sz), k(1, pad - sy), k(0, pad - sx));
+        let (k_upper_x, k_upper_y, k_upper_z) = (k(0, pad), k(1, pad), k(2, pad));
+        for c in 0..n {
+            let own = centre[c];
+            let mut r = [0.0; N];
+            for (kf, across) in [
+                (k_lower_z[c], lower_z[c]),
+                (k_lower_y[c], lower_y[c]),
+                (k_lower_x[c], lower_x[c]),
+                (k_upper_x[c], upper_x[c]),
+                (k_upper_y[c], upper_y[c]),
+                (k_upper_z[c], upper_z[c]),
+            ] {
+                for j in 0..N {
+                    r[j] += kf * (across[j] - own[j]);
+                }
+            }
+            sink(c, r);
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::test_util::BoxMesh;
+
+    #[test]
+    fn a_box_is_a_grid_and_a_shuffled_or_partial_one_is_not() {
+        let m = BoxMesh::new(4, 3, 2, 0.1);
+        let grid = TensorGrid::detect(&m.topology()).expect("a box is a grid");
+        assert_eq!(grid.extents(), [4, 3, 2]);
+        assert_eq!(grid.strides, [1, 4, 12]);
+        // One layer of cells: two axes.
+        let flat = BoxMesh::new(5, 3, 1, 0.1);
+        let grid = TensorGrid::detect(&flat.topology()).unwrap();
+        assert_eq!((grid.extents(), grid.strides), ([5, 3, 1], [1, 5, 0]));
+        // Faces out of upper-triangular order, a missing face, a face across a row's end.
+        let mut swapped = m.clone();
+        swapped.owner.swap(0, 1);
+        swapped.neighbour.swap(0, 1);
+        assert!(TensorGrid::detect(&swapped.topology()).is_none());
+        let mut fewer = m.clone();
+        fewer.owner.pop();
+        fewer.neighbour.pop();
+        fewer.coefficient.pop();
+        assert!(TensorGrid::detect(&fewer.topology()).is_none());
+        let mut wrapped = m.clone();
+        // Cell 3 ends its row: its +x face would go to cell 4, the start of the next row.
+        let f = (0..wrapped.owner.len())
+            .find(|&f| wrapped.owner[f] == 3 && wrapped.neighbour[f] == 7)
+            .unwrap();
+        wrapped.neighbour[f] = 4;
+        assert!(TensorGrid::detect(&wrapped.topology()).is_none());
+    }
+}
