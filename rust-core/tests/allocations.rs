@@ -161,6 +161,45 @@ fn voidage_models_allocate_nothing_per_step() {
     }
 }
 
+/// `compute_on` + `smooth_exchange_on` of `form` on `owned`, alternating between the two
+/// clouds (Ksl where the particles are, as the exchange fields put it), allocate nothing once
+/// both have been seen; `alpha` holds the last fluid fraction.
+fn assert_diffusion_steps_allocation_free(
+    what: &str,
+    owned: &DiffusionMesh,
+    clouds: &[common::Cloud; 2],
+    form: DiffusionForm,
+    alpha: &mut [f64],
+) {
+    let nc = owned.n_cells();
+    let mut pa = vec![0.0; clouds[0].len()];
+    let (mut ksl, mut us) = (vec![0.0; nc], vec![[0.0; 3]; nc]);
+    let mut model = DiffusionVoidage::new(0.3, 1.0, 0.2, 1, form).unwrap();
+    let mut step = |call: usize| {
+        let p = clouds[call % 2].view();
+        model
+            .compute_on(&p, owned, &mut SerialHalo, alpha, &mut pa)
+            .unwrap();
+        ksl.fill(0.0);
+        for &c in clouds[call % 2].cells.iter().filter(|&&c| c >= 0) {
+            ksl[c as usize] = 10.0;
+        }
+        us.fill([0.1, 0.0, -0.2]);
+        model
+            .smooth_exchange_on(owned, &mut SerialHalo, &mut ksl, &mut us)
+            .unwrap()
+    };
+    // Both clouds once, so that every buffer has grown to the larger of their needs.
+    step(1);
+    assert_steady_state_allocation_free(
+        &format!(
+            "{what}: DiffusionVoidage::compute_on + smooth_exchange_on ({})",
+            form.name()
+        ),
+        &mut step,
+    );
+}
+
 /// The solver's path: the owned mesh, with few coarse particles, so the sub-steps run in the
 /// narrow band (its reach, packed face rows and seeds are rebuilt as the particles move).
 #[test]
@@ -171,40 +210,37 @@ fn narrow_band_diffusion_allocates_nothing_per_step() {
     let clouds = [0, 1].map(|_| random_cloud(&mesh, 3, 0.5, 2.0, 1, &mut rng));
     let owned = DiffusionMesh::new(&mesh.topology(), &ProcessorFaces::default()).unwrap();
     let mut alpha = vec![0.0; nc];
-    let mut pa = vec![0.0; 3];
-    let (mut ksl, mut us) = (vec![0.0; nc], vec![[0.0; 3]; nc]);
     for form in [DiffusionForm::Paper, DiffusionForm::Conservative] {
-        let mut model = DiffusionVoidage::new(0.3, 1.0, 0.2, 1, form).unwrap();
-        let mut step = |call: usize| {
-            let p = clouds[call % 2].view();
-            model
-                .compute_on(&p, &owned, &mut SerialHalo, &mut alpha, &mut pa)
-                .unwrap();
-            // Ksl where the particles are, as the exchange fields put it.
-            ksl.fill(0.0);
-            for &c in &clouds[call % 2].cells {
-                ksl[c as usize] = 10.0;
-            }
-            us.fill([0.1, 0.0, -0.2]);
-            model
-                .smooth_exchange_on(&owned, &mut SerialHalo, &mut ksl, &mut us)
-                .unwrap()
-        };
-        // Both clouds once, so that every buffer has grown to the larger of their bands.
-        step(1);
-        assert_steady_state_allocation_free(
-            &format!(
-                "DiffusionVoidage::compute_on + smooth_exchange_on ({})",
-                form.name()
-            ),
-            &mut step,
-        );
+        assert_diffusion_steps_allocation_free("narrow band", &owned, &clouds, form, &mut alpha);
         let cells_within_reach = alpha.iter().filter(|&&a| a < 1.0).count();
         assert!(
             cells_within_reach > 50 && cells_within_reach < nc / 2,
             "{} cells reached: the band must be narrow and not empty",
             cells_within_reach
         );
+    }
+}
+
+/// The whole-mesh sweeps gathered on a box's (i, j, k) grid (a dense scene: every cell within
+/// reach), serial and as a rank with processor faces, allocate nothing once warm.
+#[test]
+fn grid_diffusion_allocates_nothing_per_step() {
+    let s = scene();
+    let nc = s.mesh.n_cells();
+    let processor_cells: Vec<i32> = (0..nc as i32).filter(|c| c % 12 == 11).collect();
+    let processor_coefficient = vec![0.01; processor_cells.len()];
+    let decomposed = ProcessorFaces {
+        cells: &processor_cells,
+        coefficient: &processor_coefficient,
+    };
+    let mut alpha = vec![0.0; nc];
+    for processor in [ProcessorFaces::default(), decomposed] {
+        let owned = DiffusionMesh::new(&s.mesh.topology(), &processor).unwrap();
+        assert_eq!(owned.grid_extents(), Some([12, 10, 8]));
+        let what = format!("grid, {} processor faces", processor.len());
+        for form in [DiffusionForm::Paper, DiffusionForm::Conservative] {
+            assert_diffusion_steps_allocation_free(&what, &owned, &s.clouds, form, &mut alpha);
+        }
     }
 }
 

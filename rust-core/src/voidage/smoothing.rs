@@ -779,6 +779,11 @@ pub(crate) fn run_diffusion<const N: usize>(
         paper,
         composed,
     } = plan;
+    if steps == 0 {
+        // An idle plan (tau = 0, or no face with flux on any rank): nothing to set up or sweep,
+        // on every rank alike.
+        return 0;
+    }
     if let (true, Some(adjacency)) = (composed, adjacency) {
         let key = (
             adjacency.id(),

@@ -1,5 +1,6 @@
-//! The whole-mesh diffusion sweep on a mesh whose cells form an (i, j, k) grid: a blockMesh box,
-//! graded or not, as in the fluidised bed and the a-priori benchmark.
+//! The whole-mesh diffusion sweep on a mesh whose cells form an (i, j, k) grid: a single-block
+//! blockMesh box, graded or not (a rectangular column, the a-priori benchmark), and each rank of
+//! one split by decomposePar's `simple` method, which keeps the cells' (i, j, k) order.
 //!
 //! The face sweep of [`run_diffusion`](super::smoothing) scatters each face's flux into its two
 //! cells through the face list: two dependent read-modify-writes per face at addresses the CPU
@@ -12,9 +13,13 @@
 //! order -s_z, -s_y, -s_x, +s_x, +s_y, +s_z (the faces it is neighbour of have smaller owners).
 //! The gather adds them in that order, starting from +0, as k (w_other - w_c): the sweep's
 //! -(k (w_c - w_other)) exactly (x - y is -(y - x), k (-x) is -(k x)). A missing face (at a
-//! wall, or a missing axis, stride 0) adds k = 0 times a finite difference, a signed zero,
-//! which leaves a sum that is never -0 unchanged. So the result equals the face sweep to the
-//! bit; a mesh that is not a grid in that order is swept face by face.
+//! wall, or a missing axis, stride 0) adds k = 0 times the difference to a value of the
+//! padding or of the next line, a signed zero, which leaves a sum that is never -0 unchanged.
+//! (Only a difference that overflows, of fields above 1e307, would make it NaN; the callers'
+//! finiteness checks of the result then report it.) So the result equals the face sweep to the
+//! bit; a mesh that is not a grid in that order is swept face by face. On a rank of a decomposed
+//! mesh the gathered rates are those of the internal faces; the processor faces' fluxes are
+//! added after them, as the face sweep adds them.
 
 use super::smoothing::MeshTopology;
 
