@@ -55,7 +55,8 @@ else
 fi
 
 # --- 3. Build: Rust library + cxx bridge, then the OpenFOAM side ---------------------------------
-log "building the Rust coupling library (cargo build --release)"
+. "$root/scripts/rust_flags.sh"
+log "building the Rust coupling library (cargo build --release${RUSTFLAGS:+, RUSTFLAGS=$RUSTFLAGS})"
 (cd "$root" && cargo build --release -q -p coupling-shim)
 log "building the OpenFOAM models and cfdDemPisoFoam"
 make -s -C "$root/openfoam-models" -j"$(nproc)" FOAM_SRC="$foam_src/src"

@@ -6,6 +6,7 @@ set -euo pipefail
 root=$(cd "$(dirname "$0")/.." && pwd)
 cd "$root"
 bash scripts/setup.sh
+. scripts/rust_flags.sh   # the flags setup.sh built with, so that cargo does not rebuild
 
 echo "== Rust: fmt, clippy, tests"
 cargo fmt --all -- --check
