@@ -1421,11 +1421,13 @@ mod tests {
             let topo = m.topology();
             let n = m.volumes.len();
             let [nx, _, nz] = m.dims;
-            // Processor faces on the +x side and, where there is a third axis, the -z side;
-            // FixedHalo's remote values repeat every 5 faces, so the count is a multiple of 5
-            // (then each component sees the same values alone as in a block of four).
+            // Processor faces on the +x side, then, where there is a third axis, on the -z
+            // side (the cells of the edge between them have one on each); FixedHalo's remote
+            // values repeat every 5 faces, so the count is a multiple of 5 (then each
+            // component sees the same values alone as in a block of four).
             let mut processor_cells: Vec<i32> = (0..n)
-                .filter(|&c| c % nx == nx - 1 || (nz > 1 && c < n / nz))
+                .filter(|&c| c % nx == nx - 1)
+                .chain((0..n).filter(|&c| nz > 1 && c < n / nz))
                 .map(|c| c as i32)
                 .collect();
             processor_cells.truncate(processor_cells.len() / 5 * 5);
