@@ -804,22 +804,25 @@ pub(crate) fn run_diffusion<const N: usize>(
             .diffuse(key, operator, &scratch.seeds, field);
         return steps;
     }
-    // The whole serial mesh on an (i, j, k) grid: gathered cell by cell, the same bits.
-    if let (false, true, Some(adjacency)) = (local, processor.is_empty(), adjacency) {
-        if let Some(grid) = adjacency.grid() {
-            let n_cells = field.len();
-            let key = (adjacency.id(), scratch.conductance_version);
+    // The whole mesh (serial, or a rank of a decomposed box: `simple` keeps the ranks' cells in
+    // (i, j, k) order) on a grid: the internal faces' rates gathered by axis, the same bits.
+    let grid = adjacency.filter(|_| !local).and_then(|adjacency| {
+        let grid = adjacency.grid()?;
+        let key = (adjacency.id(), scratch.conductance_version);
+        scratch
+            .grid
+            .set_conductances(grid, field.len(), &scratch.faces, key);
+        Some(grid)
+    });
+    // Serial: each sub-step updates the field as it gathers (no processor faces to add).
+    if let (Some(grid), true) = (grid, processor.is_empty()) {
+        let gamma = paper.then_some(gamma);
+        for _ in 0..steps {
             scratch
                 .grid
-                .set_conductances(grid, n_cells, &scratch.faces, key);
-            let gamma = paper.then_some(gamma);
-            for _ in 0..steps {
-                scratch
-                    .grid
-                    .substep(grid, gamma, &scratch.step_over_volume, field);
-            }
-            return steps;
+                .substep(grid, gamma, &scratch.step_over_volume, field);
         }
+        return steps;
     }
     let (n_cells, n_processor) = (field.len(), processor.len());
     grow(&mut scratch.rate, N * n_cells);
@@ -846,13 +849,6 @@ pub(crate) fn run_diffusion<const N: usize>(
         grid: grid_scratch,
         ..
     } = scratch;
-    // A rank of a decomposed grid (a box split by decomposePar's `simple`, whose ranks keep
-    // the (i, j, k) order): the internal faces' rates gathered by axis, the same bits.
-    let grid = adjacency.filter(|_| !local).and_then(|adjacency| {
-        let grid = adjacency.grid()?;
-        grid_scratch.set_conductances(grid, n_cells, faces, (adjacency.id(), *conductance_version));
-        Some(grid)
-    });
     let adjacency = adjacency.filter(|_| local);
     if let Some(adjacency) = adjacency {
         let version = (*reach_version, *conductance_version);
