@@ -86,18 +86,49 @@ pub(crate) fn bound_in_place(
     alpha_min: f64,
 ) -> Result<(f64, usize, f64)> {
     check_finite(SOLID_FRACTION, field)?;
+    let max_solid = largest(field);
     let mut clipped_volume = 0.0;
     let mut clipped_cells = 0;
-    let mut max_solid = 0.0_f64;
-    for (x, &v) in field.iter_mut().zip(cell_volumes) {
-        let s = *x;
-        let (a, clipped, raised) = bound_one(s, v, alpha_min);
-        max_solid = max_solid.max(s);
-        clipped_cells += usize::from(raised);
-        clipped_volume += clipped;
-        *x = a;
+    // The clipped volumes are summed in cell order, but only the non-zero ones: the sum starts
+    // at +0 and a sum of non-zero terms is never -0, so x + 0 == x and the bits are those of
+    // the plain sum. Each block bounds its cells without a chain of additions (vectorised),
+    // then adds the few non-zero terms it found, in order; most blocks have none.
+    const BLOCK: usize = 64;
+    for (cells, volumes) in field.chunks_mut(BLOCK).zip(cell_volumes.chunks(BLOCK)) {
+        let mut clipped = [0.0; BLOCK];
+        let mut non_zero = 0u64;
+        for (i, ((x, &v), c)) in cells.iter_mut().zip(volumes).zip(&mut clipped).enumerate() {
+            let (a, volume, raised) = bound_one(*x, v, alpha_min);
+            *x = a;
+            *c = volume;
+            non_zero |= u64::from(volume != 0.0) << i;
+            clipped_cells += usize::from(raised);
+        }
+        while non_zero != 0 {
+            clipped_volume += clipped[non_zero.trailing_zeros() as usize];
+            non_zero &= non_zero - 1;
+        }
     }
     Ok((clipped_volume, clipped_cells, max_solid))
+}
+
+/// The largest value, at least +0 (exact in any order: four independent lanes; a zero result
+/// is +0 whatever the signs of the zeros met).
+fn largest(values: &[f64]) -> f64 {
+    let mut lanes = [0.0_f64; 4];
+    let mut chunks = values.chunks_exact(4);
+    for chunk in &mut chunks {
+        for (lane, &x) in lanes.iter_mut().zip(chunk) {
+            *lane = lane.max(x);
+        }
+    }
+    let rest = chunks.remainder().iter().fold(0.0_f64, |m, &x| m.max(x));
+    let max = lanes.iter().fold(rest, |m, &x| m.max(x));
+    if max == 0.0 {
+        0.0
+    } else {
+        max
+    }
 }
 
 /// Fluid fraction of each particle's host cell, 1 for particles not on this rank.
@@ -130,6 +161,45 @@ mod tests {
         assert_eq!(max_solid, 0.9);
         // 0.2 m^3 over alphaMin in cell 2, -2e-18 m^3 of undershoot in cell 0.
         assert!((clipped - (0.2 - 2e-18)).abs() < 1e-16);
+    }
+
+    /// The blocked sum of the clipped volumes has the bits of the plain sum in cell order, over
+    /// block edges, a partial last block, blocks without a clipped cell and all-clipped ones;
+    /// an empty or all-zero field reports +0 as its largest solid fraction.
+    #[test]
+    fn blocked_bounding_gives_the_plain_sums_bits() {
+        use crate::test_util::SplitMix64;
+        let mut rng = SplitMix64::new(5);
+        for n in [1, 63, 64, 65, 200, 1000, 4099] {
+            let volumes: Vec<f64> = (0..n).map(|_| rng.range(0.5, 3.0)).collect();
+            let field: Vec<f64> = (0..n)
+                .map(|c| match c % 7 {
+                    0 if c % 130 < 64 => rng.range(0.75, 4.0), // clips (alphaMin 0.3)
+                    1 => -rng.range(0.0, 1e-15),               // round-off undershoot
+                    _ => rng.range(0.0, 0.69),
+                })
+                .collect();
+            let (mut plain_volume, mut plain_cells, mut plain_max) = (0.0, 0, 0.0_f64);
+            let mut plain_field = field.clone();
+            for (x, &v) in plain_field.iter_mut().zip(&volumes) {
+                let (a, clipped, raised) = bound_one(*x, v, 0.3);
+                plain_max = plain_max.max(*x);
+                plain_volume += clipped;
+                plain_cells += usize::from(raised);
+                *x = a;
+            }
+            let mut blocked = field.clone();
+            let (volume, cells, max) = bound_in_place(&mut blocked, &volumes, 0.3).unwrap();
+            assert_eq!(volume.to_bits(), plain_volume.to_bits(), "{n} cells");
+            assert_eq!((cells, max.to_bits()), (plain_cells, plain_max.to_bits()));
+            assert_eq!(blocked, plain_field);
+            assert!(plain_volume != 0.0 && plain_cells > 0);
+        }
+        for field in [vec![], vec![0.0, -0.0, -1e-18]] {
+            let mut f = field.clone();
+            let (_, _, max) = bound_in_place(&mut f, &vec![1.0; field.len()], 0.3).unwrap();
+            assert_eq!(max.to_bits(), 0.0_f64.to_bits());
+        }
     }
 
     #[test]

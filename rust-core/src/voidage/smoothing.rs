@@ -197,6 +197,10 @@ pub struct DiffusionScratch {
     reach_seeds: Vec<u32>,
     /// Mesh and sub-steps that `active_cells` and `reach_end` were found for (`None`: stale).
     reach_of: Option<(u64, u32)>,
+    /// The fewest seeds whose reach was found to cover most of the mesh, with that mesh and
+    /// number of sub-steps: a support with at least as many goes to the whole-mesh sweep without
+    /// another search.
+    mesh_wide_seeds: Option<((u64, u32), usize)>,
     /// Counts the searches that changed `active_cells`, and the changes of `faces`' conductances.
     reach_version: u64,
     conductance_version: u64,
@@ -1066,6 +1070,7 @@ fn reach_of_support(
         reach_seeds,
         reach_of,
         reach_version,
+        mesh_wide_seeds,
         ..
     } = scratch;
     // A dense field reaches most of the mesh anyway: skip the search (results are the same).
@@ -1097,6 +1102,12 @@ fn reach_of_support(
     let key = (adjacency.id(), steps);
     if *reach_of == Some(key) && seeds == reach_seeds {
         return Reach::Local;
+    }
+    // As many seeds as a support that reached most of this mesh (a dense bed whose particles
+    // move): most of the mesh again, most likely. Either sweep gives the same bits, so the
+    // guess can only cost time, and the search it saves costs about one whole-mesh sub-step.
+    if matches!(*mesh_wide_seeds, Some((of, fewest)) if of == key && seeds.len() >= fewest) {
+        return Reach::Mesh;
     }
     *reach_of = None;
     *reach_version += 1;
@@ -1148,6 +1159,10 @@ fn reach_of_support(
         }
     }
     if too_many {
+        let found = reach_seeds.len();
+        if !matches!(*mesh_wide_seeds, Some((of, fewest)) if of == key && fewest <= found) {
+            *mesh_wide_seeds = Some((key, found));
+        }
         return Reach::Mesh;
     }
     // reach_end[d]: how many listed cells are within d layers.
@@ -1170,6 +1185,47 @@ mod tests {
 
     fn total(field: &[f64], volumes: &[f64]) -> f64 {
         field.iter().zip(volumes).map(|(a, v)| a * v).sum()
+    }
+
+    /// A support whose reach covered most of the mesh is remembered by its seed count: as
+    /// many seeds again (the dense bed a step later) go to the whole-mesh sweep without a new
+    /// search, fewer are searched again, and a sparse support is listed as before.
+    #[test]
+    fn a_dense_support_skips_the_search_the_second_time() {
+        let m = BoxMesh::new(20, 20, 20, 0.01);
+        let topology = m.topology();
+        let adjacency = super::super::halo::CellFaces::new(&topology);
+        let processor = ProcessorFaces::default();
+        let mut scratch = DiffusionScratch::default();
+        let n = m.volumes.len();
+        let support = |every: usize, offset: usize| -> Vec<f64> {
+            (0..n)
+                .map(|c| {
+                    if (c + offset).is_multiple_of(every) {
+                        1.0
+                    } else {
+                        0.0
+                    }
+                })
+                .collect()
+        };
+        let reach = |field: &[f64], scratch: &mut DiffusionScratch| {
+            let r = reach_of_support(&adjacency, &topology, &processor, field, 2, false, scratch);
+            (r, scratch.reach_version)
+        };
+        // One cell in 7: below the seed-count shortcut (n / 5), but 2 layers reach everything.
+        let (r, searches) = reach(&support(7, 0), &mut scratch);
+        assert_eq!(r, Reach::Mesh);
+        assert_eq!(searches, 1);
+        // The seeds moved by a cell, as many (1143 of them): whole mesh, no search.
+        assert_eq!(reach(&support(7, 6), &mut scratch), (Reach::Mesh, 1));
+        // Fewer seeds (one in 9): searched again, still most of the mesh.
+        assert_eq!(reach(&support(9, 0), &mut scratch), (Reach::Mesh, 2));
+        assert_eq!(reach(&support(8, 0), &mut scratch), (Reach::Mesh, 2));
+        // A few seeds: a search, and a list of their neighbourhoods.
+        let (r, searches) = reach(&support(997, 0), &mut scratch);
+        assert_eq!((r, searches), (Reach::Local, 3));
+        assert!(scratch.active_cells.len() < n / 2);
     }
 
     #[test]
