@@ -15,6 +15,7 @@
 //! packings through the bridge (tools/voidage_accuracy_openfoam.py).
 #![forbid(unsafe_code)]
 
+mod coupling_step;
 mod mesh;
 mod packing;
 mod reference;
@@ -642,6 +643,26 @@ fn run(s: &Settings) -> std::result::Result<(), Box<dyn std::error::Error>> {
             timing.push(r);
         }
     }
+    // The whole coupling step on the d/h = 2 cost scene.
+    let step_costs = {
+        let case = timing_case(2.0, s.seed + 99);
+        let Model::Diffusion {
+            form,
+            bandwidth,
+            steps,
+        } = Model::default_diffusion()
+        else {
+            unreachable!("the default diffusion is a diffusion model")
+        };
+        let diffusion = DiffusionVoidage::new(
+            ALPHA_MIN,
+            bandwidth,
+            DiffusionVoidage::DEFAULT_SIZE_RATIO_THRESHOLD,
+            steps,
+            form,
+        )?;
+        coupling_step::measure(&case.mesh, &case.view()?, &diffusion, ALPHA_MIN, reps)?
+    };
 
     std::fs::create_dir_all(&s.out)?;
     let csv_path = s.out.join("voidage-accuracy.csv");
@@ -677,6 +698,7 @@ fn run(s: &Settings) -> std::result::Result<(), Box<dyn std::error::Error>> {
         &rows,
         &variant_rows,
         &timing,
+        &step_costs,
         started.elapsed().as_secs_f64(),
     );
     let md_path = s.out.join("voidage-accuracy.md");
@@ -698,6 +720,38 @@ fn run(s: &Settings) -> std::result::Result<(), Box<dyn std::error::Error>> {
         }
     }
     Ok(())
+}
+
+/// The whole coupling step on the d/h = 2 cost scene, stage by stage ([`coupling_step`]).
+fn step_table(out: &mut String, costs: &[coupling_step::StepCost], diffusion: &str) {
+    let _ = writeln!(
+        out,
+        "\n### The whole coupling step (the same scene, d/h = 2)\n\n\
+         What the Rust core does per coupling step once the particles are located: the voidage \
+         model (`diffusion` is {diffusion}), U and grad p at the particles, the drag \
+         (ErgunWenYu) and pressure-gradient forces, and the exchange fields Ksl and Us. Best \
+         of the same repetitions, the pipelines interleaved. The particles are in random order \
+         with respect to the cells, as LIGGGHTS' tag order is after mixing; the solver's field \
+         work and the hand-over to LIGGGHTS, the same for every model, are not included.\n\n\
+         | pipeline | voidage us | interpolation us | forces us | exchange us | step us | x first row |\n\
+         |---|---|---|---|---|---|---|"
+    );
+    let Some(stock) = costs.first() else {
+        return;
+    };
+    for c in costs {
+        let _ = writeln!(
+            out,
+            "| {} | {:.0} | {:.0} | {:.0} | {:.0} | {:.0} | {:.2} |",
+            c.label,
+            c.voidage_us,
+            c.interpolation_us,
+            c.forces_us,
+            c.exchange_us,
+            c.total_us(),
+            c.total_us() / stock.total_us()
+        );
+    }
 }
 
 /// Worst max alpha_p over d/h = 1, 2, 3 at solid fraction 0.5, per bandwidth (`paper`, N = 1).
@@ -803,6 +857,7 @@ fn report(
     rows: &[Row],
     variants: &[Row],
     timing: &[Row],
+    step_costs: &[coupling_step::StepCost],
     seconds: f64,
 ) -> String {
     let mut out = String::new();
@@ -892,6 +947,35 @@ fn report(
             if td <= 2.0 * tc { "yes" } else { "no" }
         ));
     }
+    if let [stock, rest @ ..] = step_costs {
+        let ratios: Vec<String> = rest
+            .iter()
+            .map(|c| {
+                format!(
+                    "{} {:.0} us ({:.1} x)",
+                    c.label,
+                    c.total_us(),
+                    c.total_us() / stock.total_us()
+                )
+            })
+            .collect();
+        checks.push(format!(
+            "- the whole coupling step in the Rust core on that scene (voidage, U and grad p to \
+             the particles, drag and pressure-gradient forces, exchange fields; table below): \
+             {} {:.0} us, {} (<= 2 x: {})",
+            stock.label,
+            stock.total_us(),
+            ratios.join(", "),
+            rest.iter()
+                .map(|c| if c.total_us() <= 2.0 * stock.total_us() {
+                    "yes"
+                } else {
+                    "no"
+                })
+                .collect::<Vec<_>>()
+                .join(" / ")
+        ));
+    }
     if let (Some(tc), Some(td)) = (t(0.1, "centre"), t(0.1, &diff)) {
         checks.push(format!(
             "- no coarse particle (5000 particles of d/h = 0.1, 29 791 cells): centre {tc:.0} us, \
@@ -942,6 +1026,7 @@ fn report(
     for r in timing {
         table_row(&mut out, r);
     }
+    step_table(&mut out, step_costs, &diff);
     out.push_str("\n![run time against error](voidage-accuracy.png)\n");
     out
 }

@@ -2,7 +2,7 @@
 
 use nalgebra::Vector3;
 
-use crate::error::{check_len, first_non_finite, CouplingError, Result};
+use crate::error::{check_len, CouplingError, Result};
 use crate::mesh::MeshView;
 use crate::particles::ParticleView;
 
@@ -108,9 +108,24 @@ pub fn exchange_fields(
         explicit_total += fe;
         report.located += 1;
     }
+    // Finite inputs can still overflow (k / V_c, k v, the sums): no inf reaches the fluid
+    // solver. Only an occupied cell can overflow; the first bad cell of each field is kept, and
+    // the fields are reported in the order ksl, us, explicit_source.
+    let finite = |x: &[f64; 3]| x.iter().all(|c| c.is_finite());
+    let mut first_bad: [Option<usize>; 3] = [None; 3];
     for c in 0..n_cells {
-        let v_c = mesh.cell_volumes[c];
         let k_sum = ksl[c];
+        if k_sum == 0.0 && explicit_source[c] == [0.0; 3] {
+            // No drag and no explicit force in the cell (most cells of most scenes): the values
+            // the divisions below give, without their seven divisions. The sums started at +0
+            // and a sum never becomes -0, so k_sum is +0 (0 / V_c = +0) and the explicit sum is
+            // +0 (-(+0) / V_c = -0).
+            ksl[c] = 0.0;
+            us[c] = [0.0; 3];
+            explicit_source[c] = [-0.0; 3];
+            continue;
+        }
+        let v_c = mesh.cell_volumes[c];
         us[c] = if k_sum > 0.0 {
             (Vector3::from(us[c]) / k_sum).into()
         } else {
@@ -118,20 +133,20 @@ pub fn exchange_fields(
         };
         ksl[c] = k_sum / v_c;
         explicit_source[c] = (-Vector3::from(explicit_source[c]) / v_c).into();
+        let ok = [
+            ksl[c].is_finite(),
+            finite(&us[c]),
+            finite(&explicit_source[c]),
+        ];
+        for (bad, ok) in first_bad.iter_mut().zip(ok) {
+            if !ok && bad.is_none() {
+                *bad = Some(c);
+            }
+        }
     }
     report.drag_weighted_velocity = kv_total.into();
     report.explicit_on_particles = explicit_total.into();
-    // Finite inputs can still overflow (k / V_c, k v, the sums): no inf reaches the fluid solver.
-    let finite = |x: &[f64; 3]| x.iter().all(|c| c.is_finite());
-    let cell_of = |index: usize| index / 3;
-    for (what, bad) in [
-        ("ksl", first_non_finite(ksl)),
-        ("us", first_non_finite(us.as_flattened()).map(cell_of)),
-        (
-            "explicit_source",
-            first_non_finite(explicit_source.as_flattened()).map(cell_of),
-        ),
-    ] {
+    for (what, bad) in ["ksl", "us", "explicit_source"].into_iter().zip(first_bad) {
         if let Some(index) = bad {
             return Err(CouplingError::NonFinite { what, index });
         }
@@ -221,6 +236,122 @@ mod tests {
         assert_eq!(rep.total_drag_coefficient, 4.0);
         assert_eq!(rep.drag_weighted_velocity, [1.0, 9.0, 0.0]);
         assert_eq!(rep.explicit_on_particles, [0.0, 0.0, 6.0]);
+    }
+
+    /// The cells without drag or explicit force skip the divisions and get their results to
+    /// the bit (signed zeros included), next to cells whose particles have zero drag, -0 forces
+    /// or forces that cancel.
+    #[test]
+    fn empty_cells_get_the_bits_of_the_divisions() {
+        let mut rng = SplitMix64::new(11);
+        let n_cells = 300;
+        let centres = vec![[0.0; 3]; n_cells];
+        let volumes: Vec<f64> = (0..n_cells).map(|_| rng.range(0.5, 2.0)).collect();
+        let mesh = MeshView::new(&centres, &volumes).unwrap();
+        let n = 200;
+        let pos = vec![[0.0; 3]; n];
+        let vel: Vec<[f64; 3]> = (0..n)
+            .map(|i| {
+                [
+                    rng.range(-1.0, 1.0),
+                    -0.0,
+                    if i % 3 == 0 { -1.0 } else { 0.5 },
+                ]
+            })
+            .collect();
+        let cells: Vec<i32> = (0..n)
+            .map(|_| rng.below(n_cells as u64 / 3) as i32)
+            .collect();
+        let k: Vec<f64> = (0..n)
+            .map(|i| match i % 4 {
+                0 => 0.0,
+                1 => -0.0,
+                _ => rng.range(0.0, 2.0),
+            })
+            .collect();
+        let fe: Vec<[f64; 3]> = (0..n)
+            .map(|i| match i % 5 {
+                0 => [-0.0, 0.0, -0.0],
+                1 => [1.0, -2.0, 0.5],
+                2 => [-1.0, 2.0, -0.5], // cancels case 1 where both meet
+                _ => [0.0; 3],
+            })
+            .collect();
+        let radii = vec![0.1; n];
+        let p = ParticleView::new(&pos, &vel, &radii, &cells).unwrap();
+        let (mut ksl, mut us, mut ex) = (
+            vec![9.0; n_cells],
+            vec![[9.0; 3]; n_cells],
+            vec![[9.0; 3]; n_cells],
+        );
+        exchange_fields(&p, &mesh, &k, &fe, &mut ksl, &mut us, &mut ex).unwrap();
+        // The fields by their definition, every cell divided.
+        let (mut k_sum, mut kv, mut f) = (
+            vec![0.0; n_cells],
+            vec![[0.0; 3]; n_cells],
+            vec![[0.0; 3]; n_cells],
+        );
+        for i in 0..n {
+            let c = cells[i] as usize;
+            k_sum[c] += k[i];
+            for a in 0..3 {
+                kv[c][a] += k[i] * vel[i][a];
+                f[c][a] += fe[i][a];
+            }
+        }
+        let bits = |x: &[f64]| x.iter().map(|v| v.to_bits()).collect::<Vec<_>>();
+        let ksl_ref: Vec<f64> = (0..n_cells).map(|c| k_sum[c] / volumes[c]).collect();
+        let us_ref: Vec<[f64; 3]> = (0..n_cells)
+            .map(|c| {
+                if k_sum[c] > 0.0 {
+                    kv[c].map(|x| x / k_sum[c])
+                } else {
+                    [0.0; 3]
+                }
+            })
+            .collect();
+        let ex_ref: Vec<[f64; 3]> = (0..n_cells)
+            .map(|c| f[c].map(|x| -x / volumes[c]))
+            .collect();
+        assert_eq!(bits(&ksl), bits(&ksl_ref));
+        assert_eq!(bits(us.as_flattened()), bits(us_ref.as_flattened()));
+        assert_eq!(bits(ex.as_flattened()), bits(ex_ref.as_flattened()));
+        // Every kind of cell is there: empty, occupied without drag, occupied with drag.
+        let empty = (0..n_cells)
+            .filter(|&c| !cells.contains(&(c as i32)))
+            .count();
+        let no_drag = (0..n_cells)
+            .filter(|&c| cells.contains(&(c as i32)) && k_sum[c] == 0.0)
+            .count();
+        assert!(empty > 150 && no_drag > 0, "{empty} {no_drag}");
+    }
+
+    /// An overflow names the first bad cell of the first bad field, in the order ksl, us,
+    /// explicit_source, whatever order the cells come in.
+    #[test]
+    fn an_overflow_names_the_first_field_then_its_first_cell() {
+        let centres = [[0.0; 3]; 4];
+        let volumes = [1.0, 1e-300, 1.0, 1e-300];
+        let mesh = MeshView::new(&centres, &volumes).unwrap();
+        let x = [[0.0; 3]; 2];
+        let v = [[1.0; 3]; 2];
+        let run = |k: [f64; 2], fe: [[f64; 3]; 2], cells: [i32; 2]| {
+            let p = ParticleView::new(&x, &v, &[1e-3; 2], &cells).unwrap();
+            let (mut ksl, mut us, mut ex) = ([0.0; 4], [[0.0; 3]; 4], [[0.0; 3]; 4]);
+            match exchange_fields(&p, &mesh, &k, &fe, &mut ksl, &mut us, &mut ex) {
+                Err(CouplingError::NonFinite { what, index }) => (what, index),
+                other => panic!("{other:?}"),
+            }
+        };
+        // Cell 1: explicit_source overflows; cell 3: ksl overflows. ksl is named first.
+        assert_eq!(
+            run([0.0, 1e10], [[1e10, 0.0, 0.0], [0.0; 3]], [1, 3]),
+            ("ksl", 3)
+        );
+        assert_eq!(
+            run([0.0, 0.0], [[0.0; 3], [1e10, 0.0, 0.0]], [1, 3]),
+            ("explicit_source", 3)
+        );
     }
 
     #[test]

@@ -1,0 +1,164 @@
+//! The cost of a whole coupling step in the Rust core, stage by stage: what a voidage model
+//! costs once the rest of the step is counted. Per step the coupled solver runs, after it has
+//! located the particles, the voidage model, the interpolation of U and grad p to the
+//! particles, the force models (drag and pressure gradient here) and the momentum-exchange
+//! fields (Ksl, Us); the solver's own field work and the hand-over to LIGGGHTS come on top and
+//! are the same for every model.
+
+use std::time::Instant;
+
+use coupling_core::voidage::SerialHalo;
+use coupling_core::{
+    cell_value_vector, compute_forces, exchange_fields, CellCentreIndex, CentreVoidage,
+    DiffusionVoidage, ErgunWenYu, FluidAtParticles, FluidProperties, ForceModel, ForceOutputs,
+    MeshView, ParticleView, Result, SizeWeighted,
+};
+
+use crate::mesh::BoxMesh;
+
+/// One pipeline's best time per stage over the repetitions, us.
+#[derive(Debug, Clone)]
+pub struct StepCost {
+    /// Voidage model + interpolation, as a user selects them.
+    pub label: String,
+    pub voidage_us: f64,
+    pub interpolation_us: f64,
+    pub forces_us: f64,
+    pub exchange_us: f64,
+}
+
+impl StepCost {
+    /// The whole step, us.
+    pub fn total_us(&self) -> f64 {
+        self.voidage_us + self.interpolation_us + self.forces_us + self.exchange_us
+    }
+}
+
+/// How the fluid values reach the particles.
+#[derive(Debug, Clone, Copy, PartialEq)]
+enum Interpolation {
+    CellValue,
+    SizeWeighted,
+}
+
+/// The three pipelines: `centre` + cellValue (stock CFDEM), `diffusion` + cellValue and
+/// `diffusion` + sizeWeighted (the paper's pair), each `reps` times, interleaved so that all see
+/// the same spells of the host; best time per stage.
+pub fn measure(
+    mesh: &BoxMesh,
+    particles: &ParticleView,
+    diffusion: &DiffusionVoidage,
+    alpha_min: f64,
+    reps: usize,
+) -> Result<Vec<StepCost>> {
+    let n_cells = mesh.n_cells();
+    let n = particles.len();
+    let dmesh = mesh.diffusion_mesh()?;
+    let view = MeshView::new(&mesh.centres, &mesh.volumes)?;
+    let index = CellCentreIndex::new(&mesh.centres)?;
+    let fluid = FluidProperties::new(1000.0, 1e-6)?;
+    // A sheared upward flow and a uniform pressure gradient: smooth, non-trivial values.
+    let height = mesh.n as f64 * mesh.h;
+    let u: Vec<[f64; 3]> = mesh
+        .centres
+        .iter()
+        .map(|x| [0.05 * x[2] / height, 0.0, 0.2 + 0.1 * x[0] / height])
+        .collect();
+    let grad_p = vec![[0.0, 0.0, -2000.0]; n_cells];
+
+    let centre = CentreVoidage::new(alpha_min)?;
+    let mut diffusion = [diffusion.clone(), diffusion.clone()];
+    let pipelines = [
+        ("centre + cellValue", Interpolation::CellValue),
+        ("diffusion + cellValue", Interpolation::CellValue),
+        ("diffusion + sizeWeighted", Interpolation::SizeWeighted),
+    ];
+    let mut alpha = vec![0.0; n_cells];
+    let mut alpha_p = vec![0.0; n];
+    let (mut u_p, mut grad_p_p) = (vec![[0.0; 3]; n], vec![[0.0; 3]; n]);
+    let (mut total, mut drag, mut k, mut explicit) = (
+        vec![[0.0; 3]; n],
+        vec![[0.0; 3]; n],
+        vec![0.0; n],
+        vec![[0.0; 3]; n],
+    );
+    let (mut ksl, mut us, mut source) = (
+        vec![0.0; n_cells],
+        vec![[0.0; 3]; n_cells],
+        vec![[0.0; 3]; n_cells],
+    );
+    let mut models = [
+        ForceModel::ErgunWenYuDrag(ErgunWenYu::default()),
+        ForceModel::PressureGradient,
+    ];
+    let mut best = [[f64::INFINITY; 4]; 3];
+    for _ in 0..reps {
+        for (p, &(_, interpolation)) in pipelines.iter().enumerate() {
+            let t0 = Instant::now();
+            if p == 0 {
+                centre.compute(particles, &view, &mut alpha, &mut alpha_p)?;
+            } else {
+                diffusion[p - 1].compute_on(
+                    particles,
+                    &dmesh,
+                    &mut SerialHalo,
+                    &mut alpha,
+                    &mut alpha_p,
+                )?;
+            }
+            let t1 = Instant::now();
+            match interpolation {
+                Interpolation::CellValue => {
+                    cell_value_vector(particles.cells, &u, &mut u_p)?;
+                    cell_value_vector(particles.cells, &grad_p, &mut grad_p_p)?;
+                }
+                Interpolation::SizeWeighted => SizeWeighted::interpolate_vectors(
+                    particles,
+                    &index,
+                    &[&u, &grad_p],
+                    &mut [&mut u_p, &mut grad_p_p],
+                )?,
+            }
+            let t2 = Instant::now();
+            let at = FluidAtParticles {
+                velocity: &u_p,
+                fluid_fraction: &alpha_p,
+                pressure_gradient: &grad_p_p,
+                fluid_acceleration: &[],
+            };
+            let mut out = ForceOutputs {
+                total: &mut total,
+                drag: &mut drag,
+                drag_coefficient: &mut k,
+                exchange_explicit: &mut explicit,
+            };
+            compute_forces(&mut models, &fluid, particles, &at, 1e-4, &mut out)?;
+            let t3 = Instant::now();
+            exchange_fields(
+                particles,
+                &view,
+                &k,
+                &explicit,
+                &mut ksl,
+                &mut us,
+                &mut source,
+            )?;
+            let t4 = Instant::now();
+            let stages = [t1 - t0, t2 - t1, t3 - t2, t4 - t3];
+            for (b, t) in best[p].iter_mut().zip(stages) {
+                *b = b.min(t.as_secs_f64() * 1e6);
+            }
+        }
+    }
+    Ok(pipelines
+        .iter()
+        .zip(best)
+        .map(|(&(label, _), [v, i, f, e])| StepCost {
+            label: label.to_string(),
+            voidage_us: v,
+            interpolation_us: i,
+            forces_us: f,
+            exchange_us: e,
+        })
+        .collect())
+}
