@@ -386,9 +386,9 @@ fn grid(c: &mut Criterion, meta: &mut Meta) {
             });
             g.finish();
             meta.add(
-                "pcm", &bid, np, nc, 52.0, 56.0, 20.0 * npf + 16.0 * ncf, 0,
+                "pcm", &bid, np, nc, 52.0, 64.0, 20.0 * npf + 16.0 * ncf, 0,
                 "per particle: host-cell check 4, accumulate 4 + 8 + 16 (scatter RMW), particle alpha 4 + 8 + 8; \
-                 per cell: zero 8, divide 16 + 8, bound 16 + 8",
+                 per cell: zero 8, divide 16 + 8, largest solid fraction 8, bound 16 + 8",
             );
 
             let divided = DividedVoidage::new(ALPHA_MIN).unwrap();
@@ -407,7 +407,7 @@ fn grid(c: &mut Criterion, meta: &mut Meta) {
             g.finish();
             drop(sat);
             meta.add(
-                "divided", &bid, np, nc, 748.0, 56.0,
+                "divided", &bid, np, nc, 748.0, 64.0,
                 (20.0 + 4.0 * SATELLITES as f64) * npf + 16.0 * ncf, 0,
                 "per particle: host check 4, satellite-cell check 116, deposit 8 + 4 + 116 + 29 x 16 (scatter RMW) + host 16, \
                  particle alpha 20; per cell as pcm (satellite location by the caller not timed)",
@@ -596,9 +596,10 @@ fn grid(c: &mut Criterion, meta: &mut Meta) {
             });
             g.finish();
             meta.add(
-                "exchange", &bid, np, nc, 208.0, 176.0, 64.0 * npf + 64.0 * ncf, 0,
+                "exchange", &bid, np, nc, 208.0, 144.0, 64.0 * npf + 64.0 * ncf, 0,
                 "per particle: check 4 + 8 + 24, accumulate 4 + 8 + 24 + 24 + scatter RMW 16 + 48 + 48; \
-                 per cell: zero 8 + 24 + 24, finish 8 + 16 + 48 + 48",
+                 per cell: zero 8 + 24 + 24, finish: read Ksl and the explicit sum 8 + 24, write 8 + 24 + 24 \
+                 (a cell with particles also reads V_c and Us, 8 + 24, not counted)",
             );
         }
     }
