@@ -167,6 +167,21 @@ impl DiffusionForm {
     }
 }
 
+/// The fewest seeds whose reach was found to cover most of a mesh (with that mesh and number of
+/// sub-steps): a support with at least as many goes to the whole-mesh sweep without another
+/// search, for up to [`MESH_WIDE_REUSE`] calls, after which it is searched again. A search that
+/// finds a narrower reach forgets it (seeds crowded into a corner).
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct MeshWideReach {
+    of: (u64, u32),
+    fewest: usize,
+    skips_left: u32,
+}
+
+/// Calls that may take the whole-mesh sweep on a seed count alone before the reach is searched
+/// again: a wrong guess costs at most this many calls of sweeping cells out of reach.
+const MESH_WIDE_REUSE: u32 = 32;
+
 /// Reusable scratch memory of [`smooth_field`]; create once, pass to every call. It grows when the
 /// mesh size changes and is reused otherwise.
 #[derive(Debug, Clone, Default)]
@@ -197,10 +212,9 @@ pub struct DiffusionScratch {
     reach_seeds: Vec<u32>,
     /// Mesh and sub-steps that `active_cells` and `reach_end` were found for (`None`: stale).
     reach_of: Option<(u64, u32)>,
-    /// The fewest seeds whose reach was found to cover most of the mesh, with that mesh and
-    /// number of sub-steps: a support with at least as many goes to the whole-mesh sweep without
-    /// another search.
-    mesh_wide_seeds: Option<((u64, u32), usize)>,
+    /// What the searches that found most of the mesh within reach have taught (see
+    /// [`MeshWideReach`]).
+    mesh_wide_seeds: Option<MeshWideReach>,
     /// Counts the searches that changed `active_cells`, and the changes of `faces`' conductances.
     reach_version: u64,
     conductance_version: u64,
@@ -1106,8 +1120,11 @@ fn reach_of_support(
     // As many seeds as a support that reached most of this mesh (a dense bed whose particles
     // move): most of the mesh again, most likely. Either sweep gives the same bits, so the
     // guess can only cost time, and the search it saves costs about one whole-mesh sub-step.
-    if matches!(*mesh_wide_seeds, Some((of, fewest)) if of == key && seeds.len() >= fewest) {
-        return Reach::Mesh;
+    if let Some(known) = mesh_wide_seeds.as_mut() {
+        if known.of == key && seeds.len() >= known.fewest && known.skips_left > 0 {
+            known.skips_left -= 1;
+            return Reach::Mesh;
+        }
     }
     *reach_of = None;
     *reach_version += 1;
@@ -1160,10 +1177,19 @@ fn reach_of_support(
     }
     if too_many {
         let found = reach_seeds.len();
-        if !matches!(*mesh_wide_seeds, Some((of, fewest)) if of == key && fewest <= found) {
-            *mesh_wide_seeds = Some((key, found));
-        }
+        let fewest = match *mesh_wide_seeds {
+            Some(known) if known.of == key => known.fewest.min(found),
+            _ => found,
+        };
+        *mesh_wide_seeds = Some(MeshWideReach {
+            of: key,
+            fewest,
+            skips_left: MESH_WIDE_REUSE,
+        });
         return Reach::Mesh;
+    }
+    if mesh_wide_seeds.is_some_and(|known| known.of == key) {
+        *mesh_wide_seeds = None;
     }
     // reach_end[d]: how many listed cells are within d layers.
     reach_end.clear();
@@ -1189,7 +1215,8 @@ mod tests {
 
     /// A support whose reach covered most of the mesh is remembered by its seed count: as
     /// many seeds again (the dense bed a step later) go to the whole-mesh sweep without a new
-    /// search, fewer are searched again, and a sparse support is listed as before.
+    /// search for a while, fewer are searched again, a narrow reach found later forgets the
+    /// count, and a sparse support is listed as before.
     #[test]
     fn a_dense_support_skips_the_search_the_second_time() {
         let m = BoxMesh::new(20, 20, 20, 0.01);
@@ -1221,10 +1248,22 @@ mod tests {
         assert_eq!(reach(&support(7, 6), &mut scratch), (Reach::Mesh, 1));
         // Fewer seeds (one in 9): searched again, still most of the mesh.
         assert_eq!(reach(&support(9, 0), &mut scratch), (Reach::Mesh, 2));
-        assert_eq!(reach(&support(8, 0), &mut scratch), (Reach::Mesh, 2));
+        // More seeds again: no search, for MESH_WIDE_REUSE calls; then one.
+        for _ in 0..MESH_WIDE_REUSE {
+            assert_eq!(reach(&support(8, 0), &mut scratch), (Reach::Mesh, 2));
+        }
+        assert_eq!(reach(&support(8, 0), &mut scratch), (Reach::Mesh, 3));
+        // As many seeds, crowded into the bottom layers (z < 3): the guess stands until the
+        // next search, which finds the narrow reach and forgets the count.
+        let crowded: Vec<f64> = (0..n).map(|c| if c < 1200 { 1.0 } else { 0.0 }).collect();
+        for _ in 0..MESH_WIDE_REUSE {
+            assert_eq!(reach(&crowded, &mut scratch), (Reach::Mesh, 3));
+        }
+        assert_eq!(reach(&crowded, &mut scratch), (Reach::Local, 4));
+        assert_eq!(reach(&support(7, 0), &mut scratch), (Reach::Mesh, 5));
         // A few seeds: a search, and a list of their neighbourhoods.
         let (r, searches) = reach(&support(997, 0), &mut scratch);
-        assert_eq!((r, searches), (Reach::Local, 3));
+        assert_eq!((r, searches), (Reach::Local, 6));
         assert!(scratch.active_cells.len() < n / 2);
     }
 
