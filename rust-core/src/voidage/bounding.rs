@@ -164,8 +164,9 @@ mod tests {
     }
 
     /// The blocked sum of the clipped volumes has the bits of the plain sum in cell order, over
-    /// block edges, a partial last block, blocks without a clipped cell and all-clipped ones;
-    /// an empty or all-zero field reports +0 as its largest solid fraction.
+    /// block edges, a partial last block, blocks with and without non-zero terms (clipping and
+    /// round-off undershoots); an empty or all-zero field reports +0 as its largest solid
+    /// fraction.
     #[test]
     fn blocked_bounding_gives_the_plain_sums_bits() {
         use crate::test_util::SplitMix64;
@@ -175,7 +176,7 @@ mod tests {
             let field: Vec<f64> = (0..n)
                 .map(|c| match c % 7 {
                     0 if c % 130 < 64 => rng.range(0.75, 4.0), // clips (alphaMin 0.3)
-                    1 => -rng.range(0.0, 1e-15),               // round-off undershoot
+                    1 if c % 300 < 100 => -rng.range(0.0, 1e-15), // round-off undershoot
                     _ => rng.range(0.0, 0.69),
                 })
                 .collect();
@@ -194,6 +195,11 @@ mod tests {
             assert_eq!((cells, max.to_bits()), (plain_cells, plain_max.to_bits()));
             assert_eq!(blocked, plain_field);
             assert!(plain_volume != 0.0 && plain_cells > 0);
+            // Some block of 64 cells holds no non-zero term (when there are two or more).
+            let quiet = field
+                .chunks(64)
+                .any(|b| b.iter().all(|&x| (0.0..=0.7).contains(&x)));
+            assert!(n < 200 || quiet);
         }
         for field in [vec![], vec![0.0, -0.0, -1e-18]] {
             let mut f = field.clone();
