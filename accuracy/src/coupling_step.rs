@@ -41,14 +41,13 @@ enum Interpolation {
     SizeWeighted,
 }
 
-/// The three pipelines: `centre` + cellValue (stock CFDEM), `diffusion` + cellValue and
-/// `diffusion` + sizeWeighted (the paper's pair), each `reps` times, interleaved so that all see
+/// The three pipelines: `centre` + cellValue (stock CFDEM, with `diffusion`'s alphaMin),
+/// `diffusion` + cellValue and `diffusion` + sizeWeighted (the paper's pair), each `reps` times, interleaved so that all see
 /// the same spells of the host; best time per stage.
 pub fn measure(
     mesh: &BoxMesh,
     particles: &ParticleView,
     diffusion: &DiffusionVoidage,
-    alpha_min: f64,
     reps: usize,
 ) -> Result<Vec<StepCost>> {
     let n_cells = mesh.n_cells();
@@ -66,7 +65,7 @@ pub fn measure(
         .collect();
     let grad_p = vec![[0.0, 0.0, -2000.0]; n_cells];
 
-    let centre = CentreVoidage::new(alpha_min)?;
+    let centre = CentreVoidage::new(diffusion.alpha_min())?;
     let mut diffusion = [diffusion.clone(), diffusion.clone()];
     let pipelines = [
         ("centre + cellValue", Interpolation::CellValue),

@@ -646,22 +646,10 @@ fn run(s: &Settings) -> std::result::Result<(), Box<dyn std::error::Error>> {
     // The whole coupling step on the d/h = 2 cost scene.
     let step_costs = {
         let case = timing_case(2.0, s.seed + 99);
-        let Model::Diffusion {
-            form,
-            bandwidth,
-            steps,
-        } = Model::default_diffusion()
-        else {
-            unreachable!("the default diffusion is a diffusion model")
-        };
-        let diffusion = DiffusionVoidage::new(
-            ALPHA_MIN,
-            bandwidth,
-            DiffusionVoidage::DEFAULT_SIZE_RATIO_THRESHOLD,
-            steps,
-            form,
-        )?;
-        coupling_step::measure(&case.mesh, &case.view()?, &diffusion, ALPHA_MIN, reps)?
+        let diffusion = Runner::new(Model::default_diffusion())?
+            .diffusion
+            .expect("a runner of a diffusion model holds it");
+        coupling_step::measure(&case.mesh, &case.view()?, &diffusion, reps)?
     };
 
     std::fs::create_dir_all(&s.out)?;

@@ -112,23 +112,29 @@ pub(crate) fn bound_in_place(
     Ok((clipped_volume, clipped_cells, max_solid))
 }
 
-/// The largest value, at least +0 (exact in any order: four independent lanes; a zero result
-/// is +0 whatever the signs of the zeros met).
+/// The largest value, at least +0; a zero result is +0 whatever the signs of the zeros met.
 fn largest(values: &[f64]) -> f64 {
-    let mut lanes = [0.0_f64; 4];
-    let mut chunks = values.chunks_exact(4);
-    for chunk in &mut chunks {
-        for (lane, &x) in lanes.iter_mut().zip(chunk) {
-            *lane = lane.max(x);
-        }
-    }
-    let rest = chunks.remainder().iter().fold(0.0_f64, |m, &x| m.max(x));
-    let max = lanes.iter().fold(rest, |m, &x| m.max(x));
+    let max = fold_in_four_lanes(values, 0.0, f64::max);
     if max == 0.0 {
         0.0
     } else {
         max
     }
+}
+
+/// `values` folded by `op` from `start` in four independent lanes, then the lanes and the
+/// remainder folded together: for an operation exact in any order (a minimum, a maximum) the
+/// result of a sequential scan, without one chain of dependent operations.
+pub(crate) fn fold_in_four_lanes(values: &[f64], start: f64, op: fn(f64, f64) -> f64) -> f64 {
+    let mut lanes = [start; 4];
+    let mut chunks = values.chunks_exact(4);
+    for chunk in &mut chunks {
+        for (lane, &x) in lanes.iter_mut().zip(chunk) {
+            *lane = op(*lane, x);
+        }
+    }
+    let rest = chunks.remainder().iter().fold(start, |m, &x| op(m, x));
+    lanes.iter().fold(rest, |m, &x| op(m, x))
 }
 
 /// Fluid fraction of each particle's host cell, 1 for particles not on this rank.

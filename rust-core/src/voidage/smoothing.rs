@@ -2,6 +2,7 @@
 //! (the operator behind paper eq 13-15), shared by [`DiffusionVoidage`](super::DiffusionVoidage)
 //! and by callers that smooth exchange fields with it.
 
+use super::bounding::fold_in_four_lanes;
 use super::halo::{CellFaces, Halo, ProcessorFaces, SerialHalo};
 use super::responses::{self, Operator, UnitResponses};
 use super::tensor_grid::GridScratch;
@@ -214,7 +215,7 @@ pub struct DiffusionScratch {
     reach_of: Option<(u64, u32)>,
     /// What the searches that found most of the mesh within reach have taught (see
     /// [`MeshWideReach`]).
-    mesh_wide_seeds: Option<MeshWideReach>,
+    mesh_wide_reach: Option<MeshWideReach>,
     /// Counts the searches that changed `active_cells`, and the changes of `faces`' conductances.
     reach_version: u64,
     conductance_version: u64,
@@ -651,21 +652,9 @@ fn cell_limit(diagonal: f64, volume: f64) -> f64 {
     }
 }
 
-/// The smallest entry (+inf for none), in four independent lanes (a minimum is exact in any
-/// order, so the result is that of a sequential scan).
+/// The smallest entry (+inf for none).
 fn smallest(values: &[f64]) -> f64 {
-    let mut lanes = [f64::INFINITY; 4];
-    let mut chunks = values.chunks_exact(4);
-    for chunk in &mut chunks {
-        for (lane, &x) in lanes.iter_mut().zip(chunk) {
-            *lane = lane.min(x);
-        }
-    }
-    let rest = chunks
-        .remainder()
-        .iter()
-        .fold(f64::INFINITY, |m, &x| m.min(x));
-    lanes.iter().fold(rest, |m, &x| m.min(x))
+    fold_in_four_lanes(values, f64::INFINITY, f64::min)
 }
 
 /// [`conductances`] for a Gamma that differs from the one `scratch` holds in a few cells (the
@@ -1084,7 +1073,7 @@ fn reach_of_support(
         reach_seeds,
         reach_of,
         reach_version,
-        mesh_wide_seeds,
+        mesh_wide_reach,
         ..
     } = scratch;
     // A dense field reaches most of the mesh anyway: skip the search (results are the same).
@@ -1120,7 +1109,7 @@ fn reach_of_support(
     // As many seeds as a support that reached most of this mesh (a dense bed whose particles
     // move): most of the mesh again, most likely. Either sweep gives the same bits, so the
     // guess can only cost time, and the search it saves costs about one whole-mesh sub-step.
-    if let Some(known) = mesh_wide_seeds.as_mut() {
+    if let Some(known) = mesh_wide_reach.as_mut() {
         if known.of == key && seeds.len() >= known.fewest && known.skips_left > 0 {
             known.skips_left -= 1;
             return Reach::Mesh;
@@ -1177,19 +1166,19 @@ fn reach_of_support(
     }
     if too_many {
         let found = reach_seeds.len();
-        let fewest = match *mesh_wide_seeds {
+        let fewest = match *mesh_wide_reach {
             Some(known) if known.of == key => known.fewest.min(found),
             _ => found,
         };
-        *mesh_wide_seeds = Some(MeshWideReach {
+        *mesh_wide_reach = Some(MeshWideReach {
             of: key,
             fewest,
             skips_left: MESH_WIDE_REUSE,
         });
         return Reach::Mesh;
     }
-    if mesh_wide_seeds.is_some_and(|known| known.of == key) {
-        *mesh_wide_seeds = None;
+    if mesh_wide_reach.is_some_and(|known| known.of == key) {
+        *mesh_wide_reach = None;
     }
     // reach_end[d]: how many listed cells are within d layers.
     reach_end.clear();
