@@ -66,11 +66,15 @@ impl<'a> MeshView<'a> {
 
 /// Checks every entry is finite and `> 0`.
 pub(crate) fn check_positive(what: &'static str, values: &[f64]) -> Result<()> {
-    check_finite(what, values)?;
-    // A branch-free pass (vectorised) for the common case; the search only when it fails.
-    if !values.iter().fold(false, |bad, &v| bad | (v <= 0.0)) {
+    // One branch-free pass (vectorised) for the common case, finite and positive (NaN fails
+    // both comparisons); the searches, which name the first bad entry, only when it fails.
+    if values
+        .iter()
+        .fold(true, |good, &v| good & (v > 0.0) & (v <= f64::MAX))
+    {
         return Ok(());
     }
+    check_finite(what, values)?;
     match values.iter().position(|&v| v <= 0.0) {
         None => Ok(()),
         Some(index) => Err(CouplingError::InvalidValue {
@@ -108,5 +112,39 @@ mod tests {
             MeshView::new(&c, &[1.0, f64::NAN]),
             Err(CouplingError::NonFinite { index: 1, .. })
         ));
+    }
+
+    /// The fused finite-and-positive pass lets every positive finite value through and names
+    /// the first bad entry as the separate checks do: a non-finite entry anywhere first (it is
+    /// the worse fault), else the first entry <= 0.
+    #[test]
+    fn positivity_check_names_the_first_bad_entry() {
+        let mut values = vec![1.0; 100];
+        values[7] = f64::MIN_POSITIVE;
+        values[8] = f64::MAX;
+        values[9] = 5e-324;
+        assert!(check_positive("v", &values).is_ok());
+        for (edits, expected) in [
+            (vec![(3, 0.0)], (false, 3)),
+            (vec![(3, -0.0)], (false, 3)),
+            (vec![(99, -f64::MAX)], (false, 99)),
+            (vec![(5, f64::NAN)], (true, 5)),
+            (vec![(5, f64::INFINITY)], (true, 5)),
+            (vec![(5, f64::NEG_INFINITY)], (true, 5)),
+            (vec![(2, 0.0), (60, f64::NAN)], (true, 60)),
+            (vec![(40, -1.0), (90, -2.0)], (false, 40)),
+        ] {
+            let mut v = values.clone();
+            for &(at, x) in &edits {
+                v[at] = x;
+            }
+            match (check_positive("v", &v), expected) {
+                (Err(CouplingError::NonFinite { what, index }), (true, at))
+                | (Err(CouplingError::InvalidValue { what, index, .. }), (false, at)) => {
+                    assert_eq!((what, index), ("v", at), "{edits:?}");
+                }
+                (other, _) => panic!("{edits:?}: {other:?}"),
+            }
+        }
     }
 }

@@ -1,8 +1,6 @@
 //! Pieces shared by the voidage models: PCM accumulation and bounding by `alphaMin`.
 
-#[cfg(doc)]
-use crate::error::CouplingError;
-use crate::error::{check_finite, check_len, Result};
+use crate::error::{check_len, first_non_finite, CouplingError, Result};
 use crate::particles::ParticleView;
 
 /// What a voidage model did on this rank in one call.
@@ -50,8 +48,16 @@ pub(crate) fn pcm_solid_fraction(
             located += 1;
         }
     }
-    for (s, v) in solid.iter_mut().zip(cell_volumes) {
-        *s /= v;
+    // Cells without a particle hold +0, and +0 / V_c is +0 (the volumes are positive): blocks
+    // of such cells (most of a sparse scene) are passed after one branch-free test instead of
+    // being divided.
+    const BLOCK: usize = 64;
+    for (cells, volumes) in solid.chunks_mut(BLOCK).zip(cell_volumes.chunks(BLOCK)) {
+        if cells.iter().fold(false, |any, &s| any | (s != 0.0)) {
+            for (s, v) in cells.iter_mut().zip(volumes) {
+                *s /= v;
+            }
+        }
     }
     Ok((volume, located))
 }
@@ -85,8 +91,12 @@ pub(crate) fn bound_in_place(
     cell_volumes: &[f64],
     alpha_min: f64,
 ) -> Result<(f64, usize, f64)> {
-    check_finite(SOLID_FRACTION, field)?;
-    let max_solid = largest(field);
+    let Some(max_solid) = largest_if_finite(field) else {
+        return Err(CouplingError::NonFinite {
+            what: SOLID_FRACTION,
+            index: first_non_finite(field).unwrap_or(0),
+        });
+    };
     let mut clipped_volume = 0.0;
     let mut clipped_cells = 0;
     // The clipped volumes are summed in cell order, but only the non-zero ones: the sum starts
@@ -112,22 +122,63 @@ pub(crate) fn bound_in_place(
     Ok((clipped_volume, clipped_cells, max_solid))
 }
 
-/// The largest value, at least +0; a zero result is +0 whatever the signs of the zeros met.
-fn largest(values: &[f64]) -> f64 {
-    let max = fold_in_four_lanes(values, 0.0, f64::max);
-    if max == 0.0 {
-        0.0
+/// The largest value, at least +0 (a zero result is +0 whatever the signs of the zeros met), if
+/// every value is finite; `None` if one is NaN or infinite. One pass: the finiteness flag is
+/// AND-ed in the max's lanes, so the field is read once for both.
+fn largest_if_finite(values: &[f64]) -> Option<f64> {
+    let mut lanes = [0.0; FOLD_LANES];
+    let mut finite = true;
+    let mut chunks = values.chunks_exact(FOLD_LANES);
+    for chunk in &mut chunks {
+        for (lane, &x) in lanes.iter_mut().zip(chunk) {
+            // NaN fails the comparison; the max of a field that fails is not used.
+            finite &= x.abs() <= f64::MAX;
+            *lane = larger(*lane, x);
+        }
+    }
+    for &x in chunks.remainder() {
+        finite &= x.abs() <= f64::MAX;
+    }
+    if !finite {
+        return None;
+    }
+    let rest = chunks.remainder().iter().fold(0.0, |m, &x| larger(m, x));
+    let max = lanes.iter().fold(rest, |m, &x| larger(m, x));
+    Some(if max == 0.0 { 0.0 } else { max })
+}
+
+/// The larger of two values without NaN: one `maxpd`, where `f64::max` adds a NaN test and a
+/// blend to each lane's chain of dependent operations.
+#[inline]
+pub(crate) fn larger(m: f64, x: f64) -> f64 {
+    if x > m {
+        x
     } else {
-        max
+        m
     }
 }
 
-/// `values` folded by `op` from `start` in four independent lanes, then the lanes and the
-/// remainder folded together: for an operation exact in any order (a minimum, a maximum) the
-/// result of a sequential scan, without one chain of dependent operations.
-pub(crate) fn fold_in_four_lanes(values: &[f64], start: f64, op: fn(f64, f64) -> f64) -> f64 {
-    let mut lanes = [start; 4];
-    let mut chunks = values.chunks_exact(4);
+/// The smaller of two values without NaN (see [`larger`]).
+#[inline]
+pub(crate) fn smaller(m: f64, x: f64) -> f64 {
+    if x < m {
+        x
+    } else {
+        m
+    }
+}
+
+/// Independent running results of [`fold_in_lanes`]: four AVX2 registers, enough to cover the
+/// latency of a maximum or minimum (a single register's chain made the bounding's max pass
+/// cost about 2 cycles per cell).
+const FOLD_LANES: usize = 16;
+
+/// `values` folded by `op` from `start` in [`FOLD_LANES`] independent lanes, then the lanes and
+/// the remainder folded together: for an operation exact in any order (a minimum or maximum of
+/// values without NaN) the result of a sequential scan, up to the sign of a zero result.
+pub(crate) fn fold_in_lanes(values: &[f64], start: f64, op: fn(f64, f64) -> f64) -> f64 {
+    let mut lanes = [start; FOLD_LANES];
+    let mut chunks = values.chunks_exact(FOLD_LANES);
     for chunk in &mut chunks {
         for (lane, &x) in lanes.iter_mut().zip(chunk) {
             *lane = op(*lane, x);
@@ -220,6 +271,95 @@ mod tests {
             let mut field = [0.5, bad];
             assert!(bound_in_place(&mut field, &[1.0, 1.0], 0.3).is_err());
             assert_eq!(field[0], 0.5);
+        }
+    }
+
+    /// The one-pass maximum with its finiteness flag: a sequential scan's value (at least +0)
+    /// over lane edges and remainders, and the first non-finite entry named, wherever it lies
+    /// (in a full group of lanes or in the remainder), with nothing written.
+    #[test]
+    fn one_pass_maximum_matches_a_sequential_scan_and_names_the_first_non_finite_entry() {
+        use crate::test_util::SplitMix64;
+        let mut rng = SplitMix64::new(11);
+        for n in [0_usize, 1, 15, 16, 17, 31, 33, 100, 1027] {
+            let field: Vec<f64> = (0..n).map(|_| rng.range(-0.2, 0.9)).collect();
+            let sequential = field.iter().fold(0.0_f64, |m, &x| m.max(x));
+            assert_eq!(largest_if_finite(&field), Some(sequential), "{n} cells");
+            for at in [0, n / 2, n.saturating_sub(1)]
+                .into_iter()
+                .filter(|&at| at < n)
+            {
+                for bad in [f64::NAN, f64::INFINITY, f64::NEG_INFINITY] {
+                    let mut field = field.clone();
+                    field[at] = bad;
+                    if at + 2 < n {
+                        field[at + 2] = f64::NAN; // a later bad entry is not the one named
+                    }
+                    let before = field.clone();
+                    assert_eq!(largest_if_finite(&field), None);
+                    let volumes = vec![1.0; n];
+                    match bound_in_place(&mut field, &volumes, 0.3) {
+                        Err(CouplingError::NonFinite { what, index }) => {
+                            assert_eq!((what, index), (SOLID_FRACTION, at), "{n} cells, {bad}");
+                        }
+                        other => panic!("{n} cells, {bad} at {at}: {other:?}"),
+                    }
+                    let same = field
+                        .iter()
+                        .zip(&before)
+                        .all(|(a, b)| a.to_bits() == b.to_bits());
+                    assert!(same, "nothing is written before the check");
+                }
+            }
+        }
+        // Only signed zeros and negative round-off: the largest is +0.
+        let zeros = [-0.0, 0.0, -1e-300, -0.0];
+        assert_eq!(
+            largest_if_finite(&zeros).map(f64::to_bits),
+            Some(0.0_f64.to_bits())
+        );
+    }
+
+    /// The PCM division done only in blocks holding a particle gives the bits of dividing every
+    /// cell: sparse and dense scenes, blocks of 64 cells with and without particles, a partial
+    /// last block.
+    #[test]
+    fn blocked_pcm_division_gives_the_plain_divisions_bits() {
+        use crate::test_util::SplitMix64;
+        let mut rng = SplitMix64::new(3);
+        for (n_cells, n_particles) in [(1, 1), (63, 2), (65, 1), (1000, 5), (4099, 40), (300, 900)]
+        {
+            let volumes: Vec<f64> = (0..n_cells).map(|_| rng.range(1e-9, 3e-9)).collect();
+            let positions = vec![[0.0; 3]; n_particles];
+            let radii: Vec<f64> = (0..n_particles).map(|_| rng.range(1e-4, 6e-4)).collect();
+            let cells: Vec<i32> = (0..n_particles)
+                .map(|i| {
+                    if i % 9 == 8 {
+                        -1
+                    } else {
+                        (rng.next_u64() % n_cells as u64) as i32
+                    }
+                })
+                .collect();
+            let view = ParticleView::new(&positions, &positions, &radii, &cells).unwrap();
+            let mut plain = vec![0.0; n_cells];
+            for i in 0..n_particles {
+                if cells[i] >= 0 {
+                    plain[cells[i] as usize] += view.volume(i);
+                }
+            }
+            for (s, v) in plain.iter_mut().zip(&volumes) {
+                *s /= v;
+            }
+            let mut blocked = vec![f64::NAN; n_cells];
+            pcm_solid_fraction(&view, &volumes, &mut blocked).unwrap();
+            let same = blocked
+                .iter()
+                .zip(&plain)
+                .all(|(a, b)| a.to_bits() == b.to_bits());
+            assert!(same, "{n_cells} cells, {n_particles} particles");
+            let empty_blocks = blocked.chunks(64).filter(|b| b.iter().all(|&s| s == 0.0));
+            assert!(n_cells < 1000 || empty_blocks.count() > 0);
         }
     }
 }

@@ -2,7 +2,7 @@
 //! (the operator behind paper eq 13-15), shared by [`DiffusionVoidage`](super::DiffusionVoidage)
 //! and by callers that smooth exchange fields with it.
 
-use super::bounding::fold_in_four_lanes;
+use super::bounding::{fold_in_lanes, smaller};
 use super::halo::{CellFaces, Halo, ProcessorFaces, SerialHalo};
 use super::responses::{self, Operator, UnitResponses};
 use super::tensor_grid::GridScratch;
@@ -652,9 +652,9 @@ fn cell_limit(diagonal: f64, volume: f64) -> f64 {
     }
 }
 
-/// The smallest entry (+inf for none).
+/// The smallest entry (+inf for none); `values` hold no NaN (stability limits: positive or +inf).
 fn smallest(values: &[f64]) -> f64 {
-    fold_in_four_lanes(values, f64::INFINITY, f64::min)
+    fold_in_lanes(values, f64::INFINITY, smaller)
 }
 
 /// [`conductances`] for a Gamma that differs from the one `scratch` holds in a few cells (the
