@@ -794,6 +794,46 @@ fn grid_sweep(c: &mut Criterion) {
     g.finish();
 }
 
+/// A moving scene on a grid: Gamma's regions change at their edges from one call to the next,
+/// as in a coupled run. 40^3 cells, 10 000 particles, every tenth coarse (d / h = 2), b = 1;
+/// each iteration takes two calls, alternating between the cloud and the same cloud with every
+/// twentieth coarse particle moved by one cell along x, so each call changes Gamma in a few
+/// cells (the conductances updated around them, not rebuilt).
+fn moving_regions(c: &mut Criterion) {
+    use coupling_core::voidage::{DiffusionMesh, ProcessorFaces, SerialHalo};
+    let mesh = BoxMesh::cubic([40, 40, 40], H);
+    let mut rng = SplitMix64::new(0x40B1);
+    let still = random_cloud(&mesh, 10_000, FINE, COARSE, COARSE_EVERY, &mut rng);
+    let mut moved = still.clone();
+    for i in (0..moved.len()).step_by(20 * COARSE_EVERY) {
+        let x = &mut moved.positions[i];
+        x[0] = (x[0] + H).rem_euclid(mesh.extent()[0]);
+        moved.cells[i] = mesh.locate(*x);
+    }
+    let topology = mesh.topology();
+    let dmesh = DiffusionMesh::new(&topology, &ProcessorFaces::default()).unwrap();
+    assert!(dmesh.grid_extents().is_some());
+    let mut g = c.benchmark_group("moving_regions");
+    for form in [DiffusionForm::Paper, DiffusionForm::Conservative] {
+        let mut model = DiffusionVoidage::new(ALPHA_MIN, BANDWIDTH, 0.2, 1, form).unwrap();
+        let mut alpha = vec![0.0; mesh.n_cells()];
+        let mut pa = vec![0.0; still.len()];
+        let (a, b) = (still.view(), moved.view());
+        g.bench_function(BenchmarkId::from_parameter(form.name()), |bencher| {
+            bencher.iter(|| {
+                for p in [&a, &b] {
+                    black_box(
+                        model
+                            .compute_on(p, &dmesh, &mut SerialHalo, &mut alpha, &mut pa)
+                            .unwrap(),
+                    );
+                }
+            });
+        });
+    }
+    g.finish();
+}
+
 /// The per-mesh setup that the solver does once: the cell-centre index.
 fn setup(c: &mut Criterion, meta: &mut Meta) {
     for &nc in CELL_COUNTS.iter().filter(|&&n| n <= max_n()) {
@@ -919,6 +959,7 @@ fn main() {
     particles_only(&mut c, &mut meta);
     diffusion(&mut c, &mut meta);
     grid_sweep(&mut c);
+    moving_regions(&mut c);
     setup(&mut c, &mut meta);
     c.final_summary();
 }

@@ -216,12 +216,21 @@ pub struct DiffusionScratch {
     /// What the searches that found most of the mesh within reach have taught (see
     /// [`MeshWideReach`]).
     mesh_wide_reach: Option<MeshWideReach>,
-    /// Counts the searches that changed `active_cells`, and the changes of `faces`' conductances.
+    /// Counts the searches that changed `active_cells`, and the changes of the operator (the
+    /// conductances, or with `paper` Gamma, which scales the field and not the faces).
     reach_version: u64,
     conductance_version: u64,
+    /// Counts the changes of `faces`' conductances alone, which a Gamma change under `paper`
+    /// does not make: what the layouts made from `faces` (the grid's, the rows) are keyed on.
+    face_version: u64,
+    /// The faces the last incremental update rewrote (a face may come twice), when it made
+    /// `face_version` from `face_version - 1` (`changed_faces_of`), so that a layout of the
+    /// previous version needs only those faces laid again.
+    changed_faces: Vec<u32>,
+    changed_faces_of: Option<u64>,
     /// The face rows of `active_cells`, in their order: per entry the cell across and the
     /// conductance, packed so that the local sub-steps read them in sequence rather than through
-    /// the mesh-wide face list; made for `rows_of` = (reach_version, conductance_version).
+    /// the mesh-wide face list; made for `rows_of` = (reach_version, face_version).
     row_start: Vec<usize>,
     row_entries: Vec<(u32, f64)>,
     rows_of: Option<(u64, u64)>,
@@ -516,7 +525,17 @@ pub(crate) fn plan_diffusion(
             local_dtau_max
         }
         None => {
+            // `paper`'s face conductances are the mesh's coefficients: on the mesh they were
+            // laid for with `paper`, the full pass rewrites the same values.
+            let faces_kept = paper
+                && scratch
+                    .conductances_of
+                    .is_some_and(|key| Some(key.mesh) == mesh && key.paper);
             let local_dtau_max = conductances(topology, processor, gamma, paper, scratch);
+            if !faces_kept {
+                scratch.face_version += 1;
+                scratch.changed_faces_of = None;
+            }
             scratch.conductances_of = mesh.map(|mesh| ConductanceKey {
                 mesh,
                 paper,
@@ -684,6 +703,9 @@ fn update_conductances(
         touched,
         cell_limit: limits,
         conductance_version,
+        face_version,
+        changed_faces,
+        changed_faces_of,
         ..
     } = scratch;
     changed_cells.clear();
@@ -713,9 +735,11 @@ fn update_conductances(
         conductance_gamma[c as usize] = gamma[c as usize];
     }
     if !paper {
+        changed_faces.clear();
         for k in 0..n_changed {
             let c = changed_cells[k] as usize;
             for &f in adjacency.of(c) {
+                changed_faces.push(f);
                 let f = f as usize;
                 let (p, n) = topology.cells_of(f);
                 faces[f].2 = topology.face_coefficient[f] * harmonic(gamma[p], gamma[n]);
@@ -727,6 +751,8 @@ fn update_conductances(
                 }
             }
         }
+        *face_version += 1;
+        *changed_faces_of = Some(*face_version);
     }
     for &c in changed_cells.iter() {
         let c = c as usize;
@@ -815,10 +841,12 @@ pub(crate) fn run_diffusion<const N: usize>(
     // (i, j, k) order) on a grid: the internal faces' rates gathered by axis, the same bits.
     let grid = adjacency.filter(|_| !local).and_then(|adjacency| {
         let grid = adjacency.grid()?;
-        let key = (adjacency.id(), scratch.conductance_version);
+        let key = (adjacency.id(), scratch.face_version);
+        let update = (scratch.changed_faces_of == Some(scratch.face_version))
+            .then(|| (scratch.face_version - 1, &scratch.changed_faces[..]));
         scratch
             .grid
-            .set_conductances(grid, field.len(), &scratch.faces, key);
+            .set_conductances(grid, field.len(), &scratch.faces, key, update);
         Some(grid)
     });
     // Serial: each sub-step updates the field as it gathers (no processor faces to add).
@@ -848,7 +876,7 @@ pub(crate) fn run_diffusion<const N: usize>(
         active_cells,
         reach_end,
         reach_version,
-        conductance_version,
+        face_version,
         row_start,
         row_entries,
         rows_of,
@@ -858,7 +886,7 @@ pub(crate) fn run_diffusion<const N: usize>(
     } = scratch;
     let adjacency = adjacency.filter(|_| local);
     if let Some(adjacency) = adjacency {
-        let version = (*reach_version, *conductance_version);
+        let version = (*reach_version, *face_version);
         if *rows_of != Some(version) {
             pack_rows(adjacency, faces, active_cells, row_start, row_entries);
             *rows_of = Some(version);
@@ -1472,6 +1500,14 @@ mod tests {
                         updated,
                         "{label}, round {round}"
                     );
+                    // The grid's layout by axis: `paper`'s faces never change on one mesh, so
+                    // it is laid once; `conservative`'s updates lay only the faces they
+                    // rewrote, and the full pass of round 5 lays them all again.
+                    let layouts = match (form, round) {
+                        (DiffusionForm::Conservative, 5) => 2,
+                        _ => 1,
+                    };
+                    assert_eq!(kept.grid.full_layouts(), layouts, "{label}, round {round}");
                 }
             }
         }

@@ -130,26 +130,42 @@ impl TensorGrid {
 pub(crate) struct GridScratch {
     /// conductance[a][pad + c]: the face from c to c + s_a (0 where there is none).
     conductance: [Vec<f64>; 3],
-    /// What `conductance` was made from: (mesh, conductance version).
+    /// What `conductance` was made from: (mesh, face version).
     conductance_of: Option<(u64, u64)>,
+    /// Full layouts made (see [`GridScratch::set_conductances`]).
+    full_layouts: u64,
     /// The gathered field Gamma a (`paper`) or a, at pad + c; zero in the padding.
     source: Vec<f64>,
 }
 
 impl GridScratch {
     /// Lays the face conductances `faces` (owner, neighbour, k) out by axis, unless they are
-    /// those of `key` already.
+    /// those of `key` = (mesh, face version) already. `update` = (previous version, faces):
+    /// the faces rewritten since the previous version of the same mesh; when the layout is that
+    /// version's, only those faces are laid again (the same values as a full layout, which a
+    /// moving `conservative` scene would otherwise redo every step).
     pub(crate) fn set_conductances(
         &mut self,
         grid: &TensorGrid,
         n_cells: usize,
         faces: &[(u32, u32, f64)],
         key: (u64, u64),
+        update: Option<(u64, &[u32])>,
     ) {
         if self.conductance_of == Some(key) {
             return;
         }
         let pad = grid.pad();
+        if let Some((previous, changed)) = update {
+            if self.conductance_of == Some((key.0, previous)) {
+                for &f in changed {
+                    let (o, n, k) = faces[f as usize];
+                    self.conductance[grid.axis_of(o, n)][pad + o as usize] = k;
+                }
+                self.conductance_of = Some(key);
+                return;
+            }
+        }
         for k in &mut self.conductance {
             k.clear();
             k.resize(n_cells + pad, 0.0);
@@ -158,6 +174,13 @@ impl GridScratch {
             self.conductance[grid.axis_of(o, n)][pad + o as usize] = k;
         }
         self.conductance_of = Some(key);
+        self.full_layouts += 1;
+    }
+
+    /// How many times the conductances were laid out over every face (tests).
+    #[cfg(test)]
+    pub(crate) fn full_layouts(&self) -> u64 {
+        self.full_layouts
     }
 
     /// One explicit sub-step over the whole grid of a serial mesh: field_c += dtau / V_c
