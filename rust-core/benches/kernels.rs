@@ -834,6 +834,41 @@ fn moving_regions(c: &mut Criterion) {
     g.finish();
 }
 
+/// `sizeWeighted` for coarse particles: the accuracy benchmark's dense scene (31^3 cells, 5000
+/// particles of d / h = 2 in random order), U and grad p in one search per particle, as the
+/// coupled solver calls it. Each sphere holds about four centres and its search spans 3^3
+/// buckets, so this is the search's cost, where the kernel tables' fine particles mostly
+/// take the host-cell shortcut.
+fn coarse_size_weighted(c: &mut Criterion) {
+    let mesh = BoxMesh::cubic([31, 31, 31], H);
+    let mut rng = SplitMix64::new(0x5123);
+    let cl = random_cloud(&mesh, 5000, COARSE, COARSE, 1, &mut rng);
+    let p = cl.view();
+    let index = CellCentreIndex::new(&mesh.centres).unwrap();
+    let f = cell_fields(mesh.n_cells(), 0x5124);
+    let (mut u, mut g) = (vec![[0.0; 3]; cl.len()], vec![[0.0; 3]; cl.len()]);
+    let mut order: Vec<usize> = (0..cl.len()).collect();
+    order.sort_by_key(|&i| cl.cells[i]);
+    let sorted = cl.permuted(&order);
+    let ps = sorted.view();
+    let mut group = c.benchmark_group("coarse_size_weighted");
+    for (id, p) in [("random", &p), ("sorted", &ps)] {
+        group.bench_function(BenchmarkId::from_parameter(id), |b| {
+            b.iter(|| {
+                SizeWeighted::interpolate_vectors(
+                    p,
+                    &index,
+                    &[&f.u, &f.grad_p],
+                    &mut [&mut u, &mut g],
+                )
+                .unwrap();
+                black_box((&u, &g));
+            });
+        });
+    }
+    group.finish();
+}
+
 /// The per-mesh setup that the solver does once: the cell-centre index.
 fn setup(c: &mut Criterion, meta: &mut Meta) {
     for &nc in CELL_COUNTS.iter().filter(|&&n| n <= max_n()) {
@@ -960,6 +995,7 @@ fn main() {
     diffusion(&mut c, &mut meta);
     grid_sweep(&mut c);
     moving_regions(&mut c);
+    coarse_size_weighted(&mut c);
     setup(&mut c, &mut meta);
     c.final_summary();
 }
