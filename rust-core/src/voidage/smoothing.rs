@@ -1135,8 +1135,10 @@ fn reach_of_support(
         return Reach::Local;
     }
     // As many seeds as a support that reached most of this mesh (a dense bed whose particles
-    // move): most of the mesh again, most likely. Either sweep gives the same bits, so the
-    // guess can only cost time, and the search it saves costs about one whole-mesh sub-step.
+    // move): most of the mesh again, most likely. Either sweep gives the same bits (but for
+    // the sign of a -0 outside the reach, which the whole-mesh sweep makes +0: the models'
+    // fields either have none or discard those cells), so the guess can only cost time, and
+    // the search it saves costs about one whole-mesh sub-step.
     if let Some(known) = mesh_wide_reach.as_mut() {
         if known.of == key && seeds.len() >= known.fewest && known.skips_left > 0 {
             known.skips_left -= 1;
