@@ -18,6 +18,10 @@ const MAX_BUCKETS_PER_CELL: usize = 64;
 /// (see [`CellCentreIndex::for_each_inside_from`]).
 const NEIGHBOURHOOD_SAFETY: f64 = 0.999;
 
+/// Entries a bucket scan holds before visiting them (a coarse particle's sphere spans about
+/// 25 candidates of which a few are inside; see [`CellCentreIndex::for_each_inside`]).
+const SCAN_BUFFER: usize = 64;
+
 /// Most centres one neighbourhood may examine when the index is built; a cell in a denser
 /// cluster gets none (the bucket scan then serves its queries), which keeps building the index
 /// O(n_cells) on strongly graded meshes.
@@ -254,13 +258,79 @@ impl CellCentreIndex {
 
     /// Calls `visit(cell, distance)` for every cell centre with |x - x_c| <= r, in bucket order
     /// and increasing cell index within a bucket.
+    ///
+    /// The buckets of one row along x are consecutive, so their entries are one contiguous run:
+    /// each run's distances are computed without a branch, the entries inside written to a
+    /// small buffer whose end advances only for them, and the buffer visited in the scan's
+    /// order. A coarse particle's sphere (r about a cell) spans about 25 centres of 3^3
+    /// buckets and holds about four: a branch per centre, taken at random, cost a third of
+    /// the scan.
     pub(crate) fn for_each_inside(&self, x: [f64; 3], r: f64, mut visit: impl FnMut(usize, f64)) {
         let lo = [0, 1, 2].map(|a| self.axis_bucket(a, x[a] - r));
         let hi = [0, 1, 2].map(|a| self.axis_bucket(a, x[a] + r));
         let p = Vector3::from(x);
         let r2 = r * r;
-        // r^2 overflows (r > ~1.3e154 m) or is subnormal: compare and measure in units of r, so
-        // that the distances stay exact to round-off instead of becoming inf (or 0).
+        if !r2.is_normal() {
+            // r^2 overflows (r > ~1.3e154 m) or is subnormal: compare and measure in units of
+            // r, so that the distances stay exact to round-off instead of becoming inf (or 0).
+            for k in lo[2]..=hi[2] {
+                for j in lo[1]..=hi[1] {
+                    let row = self.dims[0] * (j + self.dims[1] * k);
+                    for q in self.starts[row + lo[0]]..self.starts[row + hi[0] + 1] {
+                        let d2 = ((Vector3::from(self.centres[q]) - p) / r).norm_squared();
+                        if d2 <= 1.0 {
+                            visit(self.cells[q], r * d2.sqrt());
+                        }
+                    }
+                }
+            }
+            return;
+        }
+        let mut picked = [(0_usize, 0.0_f64); SCAN_BUFFER];
+        let mut n_picked = 0;
+        for k in lo[2]..=hi[2] {
+            for j in lo[1]..=hi[1] {
+                let row = self.dims[0] * (j + self.dims[1] * k);
+                let run = self.starts[row + lo[0]]..self.starts[row + hi[0] + 1];
+                if n_picked + run.len() > SCAN_BUFFER {
+                    // Too many for the buffer: what it holds first, then this run one by one
+                    // if it alone would overflow it (a sphere of many cells).
+                    for &(q, d2) in &picked[..n_picked] {
+                        visit(self.cells[q], d2.sqrt());
+                    }
+                    n_picked = 0;
+                    if run.len() > SCAN_BUFFER {
+                        for q in run {
+                            let d2 = (Vector3::from(self.centres[q]) - p).norm_squared();
+                            if d2 <= r2 {
+                                visit(self.cells[q], d2.sqrt());
+                            }
+                        }
+                        continue;
+                    }
+                }
+                for q in run {
+                    let d2 = (Vector3::from(self.centres[q]) - p).norm_squared();
+                    // n_picked < SCAN_BUFFER here (checked for the whole run above): the mask
+                    // only spares the bounds check.
+                    picked[n_picked % SCAN_BUFFER] = (q, d2);
+                    n_picked += usize::from(d2 <= r2);
+                }
+            }
+        }
+        for &(q, d2) in &picked[..n_picked] {
+            visit(self.cells[q], d2.sqrt());
+        }
+    }
+
+    /// The scan as first written, bucket by bucket with a branch per centre: the reference
+    /// the run-wise [`CellCentreIndex::for_each_inside`] must equal (tests).
+    #[cfg(test)]
+    fn for_each_inside_by_bucket(&self, x: [f64; 3], r: f64, mut visit: impl FnMut(usize, f64)) {
+        let lo = [0, 1, 2].map(|a| self.axis_bucket(a, x[a] - r));
+        let hi = [0, 1, 2].map(|a| self.axis_bucket(a, x[a] + r));
+        let p = Vector3::from(x);
+        let r2 = r * r;
         let scaled = !r2.is_normal();
         for k in lo[2]..=hi[2] {
             for j in lo[1]..=hi[1] {
@@ -896,6 +966,74 @@ mod tests {
             "{shortcut} {hit}"
         );
         assert!(listed > 1000 && several > 300, "{listed} {several}");
+    }
+
+    /// The run-wise scan visits exactly what the bucket-by-bucket scan visits (cells, order and
+    /// distances to the bit): spheres from a fraction of a cell to most of the mesh (so that
+    /// the buffer fills, and on a line of centres single runs outgrow it), subnormal and huge
+    /// radii (the scaled path), centres exactly on a sphere, and spheres off the mesh.
+    #[test]
+    fn run_scan_visits_what_the_bucket_scan_visits() {
+        let mut rng = SplitMix64::new(11);
+        let mut block = Vec::new();
+        for i in 0..30 {
+            for j in 0..12 {
+                for k in 0..9 {
+                    block.push([
+                        0.001 * (f64::from(i) + rng.range(-0.3, 0.3)),
+                        0.0015 * (f64::from(j) + rng.range(-0.3, 0.3)),
+                        0.002 * (f64::from(k) + rng.range(-0.3, 0.3)),
+                    ]);
+                }
+            }
+        }
+        block.push(block[40]); // two cells on one centre
+                               // One row of buckets: a sphere across it makes a single run of up to 300 entries.
+        let line: Vec<[f64; 3]> = (0..300)
+            .map(|i| [0.001 * (f64::from(i) + rng.range(-0.3, 0.3)), 0.0, 0.0])
+            .collect();
+        let (mut buffer_filled, mut long_runs, mut on_sphere) = (0, 0, 0);
+        for (centres, extent) in [(&block, 0.03), (&line, 0.3)] {
+            let index = CellCentreIndex::new(centres).unwrap();
+            let visits = |x: [f64; 3], r: f64, run_wise: bool| {
+                let mut out = Vec::new();
+                let record = |c: usize, d: f64| out.push((c, d.to_bits()));
+                if run_wise {
+                    index.for_each_inside(x, r, record);
+                } else {
+                    index.for_each_inside_by_bucket(x, r, record);
+                }
+                out
+            };
+            for n in 0..6000 {
+                let x = [
+                    rng.range(-0.1, 1.1) * extent,
+                    rng.range(-0.005, 0.022),
+                    rng.range(-0.005, 0.022),
+                ];
+                let r = match n % 6 {
+                    0 => rng.range(0.0, 0.001),
+                    1 | 2 => rng.range(0.0005, 0.003),
+                    3 => rng.range(0.1, 1.0) * extent,
+                    4 => [5e-320, 1e-160, 2e154, 1e300][n / 6 % 4],
+                    // Exactly the distance of one centre, which d^2 <= r^2 may take or not:
+                    // both scans must decide alike.
+                    _ => {
+                        on_sphere += 1;
+                        let c = centres[rng.below(centres.len() as u64) as usize];
+                        (Vector3::from(c) - Vector3::from(x)).norm()
+                    }
+                };
+                let by_bucket = visits(x, r, false);
+                assert_eq!(visits(x, r, true), by_bucket, "x {x:?} r {r}");
+                buffer_filled += usize::from(by_bucket.len() > SCAN_BUFFER);
+                long_runs += usize::from(centres.len() == line.len() && by_bucket.len() > 80);
+            }
+        }
+        assert!(
+            buffer_filled > 500 && long_runs > 200 && on_sphere > 1000,
+            "{buffer_filled} {long_runs} {on_sphere}"
+        );
     }
 
     /// A dense cluster (a wall layer of a strongly graded mesh) gets no clearance, so building
