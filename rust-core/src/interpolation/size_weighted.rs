@@ -970,8 +970,10 @@ mod tests {
 
     /// The run-wise scan visits exactly what the bucket-by-bucket scan visits (cells, order and
     /// distances to the bit): spheres from a fraction of a cell to most of the mesh (so that
-    /// the buffer fills, and on a line of centres single runs outgrow it), subnormal and huge
-    /// radii (the scaled path), centres exactly on a sphere, and spheres off the mesh.
+    /// the buffer fills), runs longer than the buffer (on a line of centres, and on three rows
+    /// whose middle one is long, so that the buffer holds the first row's centres when it
+    /// comes), subnormal and huge radii (the scaled path), centres exactly on a sphere, and
+    /// spheres off the mesh.
     #[test]
     fn run_scan_visits_what_the_bucket_scan_visits() {
         let mut rng = SplitMix64::new(11);
@@ -992,9 +994,23 @@ mod tests {
         let line: Vec<[f64; 3]> = (0..300)
             .map(|i| [0.001 * (f64::from(i) + rng.range(-0.3, 0.3)), 0.0, 0.0])
             .collect();
-        let (mut buffer_filled, mut long_runs, mut on_sphere) = (0, 0, 0);
-        for (centres, extent) in [(&block, 0.03), (&line, 0.3)] {
-            let index = CellCentreIndex::new(centres).unwrap();
+        // Three rows of buckets (edge 1 mm) along x, of 40, 100 and 30 centres over 10 mm.
+        let rows: Vec<[f64; 3]> = [(40, 0.0005), (100, 0.0015), (30, 0.0025)]
+            .iter()
+            .flat_map(|&(n, y)| (0..n).map(move |i| [0.01 * f64::from(i) / f64::from(n), y, 0.0]))
+            .collect();
+        let indexes = [
+            (CellCentreIndex::new(&block).unwrap(), &block, 0.03),
+            (CellCentreIndex::new(&line).unwrap(), &line, 0.3),
+            (
+                CellCentreIndex::with_bucket_size(&rows, 0.001).unwrap(),
+                &rows,
+                0.01,
+            ),
+        ];
+        assert_eq!(indexes[2].0.dims, [10, 3, 1]);
+        let (mut buffer_filled, mut long_run, mut after_buffered, mut on_sphere) = (0, 0, 0, 0);
+        for (set, (index, centres, extent)) in indexes.iter().enumerate() {
             let visits = |x: [f64; 3], r: f64, run_wise: bool| {
                 let mut out = Vec::new();
                 let record = |c: usize, d: f64| out.push((c, d.to_bits()));
@@ -1011,6 +1027,7 @@ mod tests {
                     rng.range(-0.005, 0.022),
                     rng.range(-0.005, 0.022),
                 ];
+                let x = if set == 2 { [x[0], 0.0015, 0.0] } else { x };
                 let r = match n % 6 {
                     0 => rng.range(0.0, 0.001),
                     1 | 2 => rng.range(0.0005, 0.003),
@@ -1026,13 +1043,21 @@ mod tests {
                 };
                 let by_bucket = visits(x, r, false);
                 assert_eq!(visits(x, r, true), by_bucket, "x {x:?} r {r}");
-                buffer_filled += usize::from(by_bucket.len() > SCAN_BUFFER);
-                long_runs += usize::from(centres.len() == line.len() && by_bucket.len() > 80);
+                // The buffered paths (the scaled one visits directly).
+                if (r * r).is_normal() {
+                    buffer_filled += usize::from(by_bucket.len() > SCAN_BUFFER);
+                    long_run += usize::from(set == 1 && by_bucket.len() > SCAN_BUFFER);
+                    let in_row = |lo: usize, hi: usize| {
+                        by_bucket.iter().filter(|v| (lo..hi).contains(&v.0)).count()
+                    };
+                    after_buffered +=
+                        usize::from(set == 2 && in_row(0, 40) > 0 && in_row(40, 140) > 64);
+                }
             }
         }
         assert!(
-            buffer_filled > 500 && long_runs > 200 && on_sphere > 1000,
-            "{buffer_filled} {long_runs} {on_sphere}"
+            buffer_filled > 500 && long_run > 200 && after_buffered > 100 && on_sphere > 1000,
+            "{buffer_filled} {long_run} {after_buffered} {on_sphere}"
         );
     }
 
