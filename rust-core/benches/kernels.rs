@@ -507,9 +507,7 @@ fn grid(c: &mut Criterion, meta: &mut Meta) {
 
             // The same two interpolations with the particles sorted by host cell (what a
             // per-step sort would buy: streaming instead of random access to the cell data).
-            let mut order: Vec<usize> = (0..np).collect();
-            order.sort_by_key(|&i| cl.cells[i]);
-            let sorted = cl.permuted(&order);
+            let sorted = cl.sorted_by_cell();
             let ps = sorted.view();
             let mut g = c.benchmark_group("size_weighted_sorted");
             g.throughput(Throughput::Elements(np as u64));
@@ -847,9 +845,7 @@ fn coarse_size_weighted(c: &mut Criterion) {
     let index = CellCentreIndex::new(&mesh.centres).unwrap();
     let f = cell_fields(mesh.n_cells(), 0x5124);
     let (mut u, mut g) = (vec![[0.0; 3]; cl.len()], vec![[0.0; 3]; cl.len()]);
-    let mut order: Vec<usize> = (0..cl.len()).collect();
-    order.sort_by_key(|&i| cl.cells[i]);
-    let sorted = cl.permuted(&order);
+    let sorted = cl.sorted_by_cell();
     let ps = sorted.view();
     let mut group = c.benchmark_group("coarse_size_weighted");
     for (id, p) in [("random", &p), ("sorted", &ps)] {

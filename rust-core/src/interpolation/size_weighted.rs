@@ -1,6 +1,8 @@
 //! `sizeWeighted`: inverse-distance interpolation over the cell centres inside a particle
 //! (paper eq 16-17).
 
+use std::ops::Range;
+
 use nalgebra::Vector3;
 
 use crate::error::{check_finite, check_finite3, check_len, CouplingError, Result};
@@ -266,60 +268,66 @@ impl CellCentreIndex {
     /// buckets and holds about four: a branch per centre, taken at random, cost a third of
     /// the scan.
     pub(crate) fn for_each_inside(&self, x: [f64; 3], r: f64, mut visit: impl FnMut(usize, f64)) {
-        let lo = [0, 1, 2].map(|a| self.axis_bucket(a, x[a] - r));
-        let hi = [0, 1, 2].map(|a| self.axis_bucket(a, x[a] + r));
         let p = Vector3::from(x);
         let r2 = r * r;
         if !r2.is_normal() {
             // r^2 overflows (r > ~1.3e154 m) or is subnormal: compare and measure in units of
             // r, so that the distances stay exact to round-off instead of becoming inf (or 0).
-            for k in lo[2]..=hi[2] {
-                for j in lo[1]..=hi[1] {
-                    let row = self.dims[0] * (j + self.dims[1] * k);
-                    for q in self.starts[row + lo[0]]..self.starts[row + hi[0] + 1] {
-                        let d2 = ((Vector3::from(self.centres[q]) - p) / r).norm_squared();
-                        if d2 <= 1.0 {
-                            visit(self.cells[q], r * d2.sqrt());
-                        }
+            self.for_each_bucket_run(x, r, |run| {
+                for q in run {
+                    let d2 = ((Vector3::from(self.centres[q]) - p) / r).norm_squared();
+                    if d2 <= 1.0 {
+                        visit(self.cells[q], r * d2.sqrt());
                     }
                 }
-            }
+            });
             return;
         }
         let mut picked = [(0_usize, 0.0_f64); SCAN_BUFFER];
         let mut n_picked = 0;
+        self.for_each_bucket_run(x, r, |run| {
+            if n_picked + run.len() > SCAN_BUFFER {
+                // Too many for the buffer: what it holds first, then this run one by one if it
+                // alone would overflow it (a sphere of many cells).
+                for &(q, d2) in &picked[..n_picked] {
+                    visit(self.cells[q], d2.sqrt());
+                }
+                n_picked = 0;
+                if run.len() > SCAN_BUFFER {
+                    for q in run {
+                        let d2 = (Vector3::from(self.centres[q]) - p).norm_squared();
+                        if d2 <= r2 {
+                            visit(self.cells[q], d2.sqrt());
+                        }
+                    }
+                    return;
+                }
+            }
+            for q in run {
+                let d2 = (Vector3::from(self.centres[q]) - p).norm_squared();
+                // n_picked < SCAN_BUFFER here (checked for the whole run above): the mask only
+                // spares the bounds check.
+                picked[n_picked % SCAN_BUFFER] = (q, d2);
+                n_picked += usize::from(d2 <= r2);
+            }
+        });
+        for &(q, d2) in &picked[..n_picked] {
+            visit(self.cells[q], d2.sqrt());
+        }
+    }
+
+    /// Calls `scan(run)` for each row along x of the buckets that the box of half-edge `r`
+    /// (m) about `x` touches, in bucket order: `run` is the positions of that row's entries in
+    /// `cells` / `centres`, contiguous because the buckets of a row are consecutive.
+    #[inline]
+    fn for_each_bucket_run(&self, x: [f64; 3], r: f64, mut scan: impl FnMut(Range<usize>)) {
+        let lo = [0, 1, 2].map(|a| self.axis_bucket(a, x[a] - r));
+        let hi = [0, 1, 2].map(|a| self.axis_bucket(a, x[a] + r));
         for k in lo[2]..=hi[2] {
             for j in lo[1]..=hi[1] {
                 let row = self.dims[0] * (j + self.dims[1] * k);
-                let run = self.starts[row + lo[0]]..self.starts[row + hi[0] + 1];
-                if n_picked + run.len() > SCAN_BUFFER {
-                    // Too many for the buffer: what it holds first, then this run one by one
-                    // if it alone would overflow it (a sphere of many cells).
-                    for &(q, d2) in &picked[..n_picked] {
-                        visit(self.cells[q], d2.sqrt());
-                    }
-                    n_picked = 0;
-                    if run.len() > SCAN_BUFFER {
-                        for q in run {
-                            let d2 = (Vector3::from(self.centres[q]) - p).norm_squared();
-                            if d2 <= r2 {
-                                visit(self.cells[q], d2.sqrt());
-                            }
-                        }
-                        continue;
-                    }
-                }
-                for q in run {
-                    let d2 = (Vector3::from(self.centres[q]) - p).norm_squared();
-                    // n_picked < SCAN_BUFFER here (checked for the whole run above): the mask
-                    // only spares the bounds check.
-                    picked[n_picked % SCAN_BUFFER] = (q, d2);
-                    n_picked += usize::from(d2 <= r2);
-                }
+                scan(self.starts[row + lo[0]]..self.starts[row + hi[0] + 1]);
             }
-        }
-        for &(q, d2) in &picked[..n_picked] {
-            visit(self.cells[q], d2.sqrt());
         }
     }
 
@@ -989,8 +997,9 @@ mod tests {
                 }
             }
         }
-        block.push(block[40]); // two cells on one centre
-                               // One row of buckets: a sphere across it makes a single run of up to 300 entries.
+        // Two cells on one centre.
+        block.push(block[40]);
+        // One row of buckets: a sphere across it makes a single run of up to 300 entries.
         let line: Vec<[f64; 3]> = (0..300)
             .map(|i| [0.001 * (f64::from(i) + rng.range(-0.3, 0.3)), 0.0, 0.0])
             .collect();

@@ -205,6 +205,13 @@ impl Cloud {
             cells: perm.iter().map(|&p| self.cells[p]).collect(),
         }
     }
+
+    /// The same particles ordered by host cell (a stable sort: equal cells keep their order).
+    pub fn sorted_by_cell(&self) -> Self {
+        let mut order: Vec<usize> = (0..self.len()).collect();
+        order.sort_by_key(|&i| self.cells[i]);
+        self.permuted(&order)
+    }
 }
 
 /// Random cloud of `n` particles uniformly in the box, velocities in [-1, 1] m/s; particle `i` is
