@@ -753,8 +753,9 @@ fn diffusion(c: &mut Criterion, meta: &mut Meta) {
 
 /// The whole-mesh sweep gathered on an (i, j, k) grid against the face-by-face sweep of the
 /// same mesh (two faces swapped, so that its face order is not the grid's): the accuracy
-/// benchmark's dense scene, 31^3 cells, 5000 particles of d / h = 2 (all coarse), `paper`,
-/// b = 1.5 (15 sub-steps), on the solver's own mesh (`compute_on`). Both give the same bits.
+/// benchmark's dense scene, 31^3 cells, 5000 particles of d / h = 2 (all coarse), `paper` and
+/// `conservative` (ids `grid`, `faces` and `grid_conservative`, `faces_conservative`), b = 1.5
+/// (15 sub-steps), on the solver's own mesh (`compute_on`). Both sweeps give the same bits.
 fn grid_sweep(c: &mut Criterion) {
     use coupling_core::voidage::{DiffusionMesh, ProcessorFaces, SerialHalo};
     let mesh = BoxMesh::cubic([31, 31, 31], H);
@@ -773,10 +774,20 @@ fn grid_sweep(c: &mut Criterion) {
     )
     .unwrap();
     let mut g = c.benchmark_group("grid_sweep");
-    for (id, topology) in [("grid", mesh.topology()), ("faces", shuffled)] {
+    let cases = [
+        ("grid", mesh.topology(), DiffusionForm::Paper),
+        ("faces", shuffled, DiffusionForm::Paper),
+        (
+            "grid_conservative",
+            mesh.topology(),
+            DiffusionForm::Conservative,
+        ),
+        ("faces_conservative", shuffled, DiffusionForm::Conservative),
+    ];
+    for (id, topology, form) in cases {
         let dmesh = DiffusionMesh::new(&topology, &ProcessorFaces::default()).unwrap();
-        assert_eq!(dmesh.grid_extents().is_some(), id == "grid");
-        let mut model = DiffusionVoidage::new(0.01, 1.5, 0.2, 1, DiffusionForm::Paper).unwrap();
+        assert_eq!(dmesh.grid_extents().is_some(), id.starts_with("grid"));
+        let mut model = DiffusionVoidage::new(0.01, 1.5, 0.2, 1, form).unwrap();
         let mut alpha = vec![0.0; mesh.n_cells()];
         let mut pa = vec![0.0; cl.len()];
         g.bench_function(BenchmarkId::from_parameter(id), |b| {

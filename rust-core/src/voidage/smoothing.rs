@@ -852,11 +852,9 @@ pub(crate) fn run_diffusion<const N: usize>(
     // Serial: each sub-step updates the field as it gathers (no processor faces to add).
     if let (Some(grid), true) = (grid, processor.is_empty()) {
         let gamma = paper.then_some(gamma);
-        for _ in 0..steps {
-            scratch
-                .grid
-                .substep(grid, gamma, &scratch.step_over_volume, field);
-        }
+        scratch
+            .grid
+            .substeps(grid, gamma, &scratch.step_over_volume, field, steps);
         return steps;
     }
     let (n_cells, n_processor) = (field.len(), processor.len());
@@ -1597,30 +1595,39 @@ mod tests {
                         &mut together,
                         &mut scratch,
                     );
-                    for j in 0..4 {
-                        // The face sweep: no cell rows, so no grid.
-                        let mut alone: Vec<f64> = start.iter().map(|e| e[j]).collect();
+                    // One component of `start`, diffused with or without the cell rows (the
+                    // grid needs them).
+                    let one = |j: usize, rows, scratch: &mut DiffusionScratch| {
+                        let mut field: Vec<f64> = start.iter().map(|e| e[j]).collect();
                         let steps = diffuse(
                             &topo,
                             &processor,
-                            None,
+                            rows,
                             &mut FixedHalo,
                             &gamma,
                             None,
                             form,
                             4e-4,
                             1,
-                            &mut alone,
-                            &mut DiffusionScratch::new(),
+                            &mut field,
+                            scratch,
                         )
                         .unwrap();
+                        (field, steps)
+                    };
+                    for j in 0..4 {
+                        // The face sweep: no cell rows, so no grid.
+                        let (alone, steps) = one(j, None, &mut DiffusionScratch::new());
                         assert_eq!(steps, plan.steps, "{label}");
-                        for c in 0..n {
-                            assert_eq!(
-                                together[c][j].to_bits(),
-                                alone[c].to_bits(),
-                                "{label}, component {j}, cell {c}"
-                            );
+                        // One component on the grid too, with the scratch of the four-component
+                        // sweep (its buffers reused at another width).
+                        let (on_grid, _) = one(j, Some(mesh.adjacency()), &mut scratch);
+                        for (c, (four, (a, g))) in
+                            together.iter().zip(alone.iter().zip(&on_grid)).enumerate()
+                        {
+                            let label = format!("{label}, component {j}, cell {c}");
+                            assert_eq!(four[j].to_bits(), a.to_bits(), "{label}");
+                            assert_eq!(g.to_bits(), a.to_bits(), "{label}, alone on the grid");
                         }
                     }
                 }

@@ -136,6 +136,9 @@ pub(crate) struct GridScratch {
     full_layouts: u64,
     /// The gathered field Gamma a (`paper`) or a, at pad + c; zero in the padding.
     source: Vec<f64>,
+    /// The next sub-step's field, laid out as `source` (serial `conservative` sweeps, which
+    /// keep the field in these two buffers from the first sub-step to the last).
+    next: Vec<f64>,
 }
 
 impl GridScratch {
@@ -183,24 +186,72 @@ impl GridScratch {
         self.full_layouts
     }
 
-    /// One explicit sub-step over the whole grid of a serial mesh: field_c += dtau / V_c
+    /// `steps` explicit sub-steps over the whole grid of a serial mesh: field_c += dtau / V_c
     /// sum_f k_f (s_other - s_c), with s = Gamma a (`gamma`) or a, summed in the face sweep's
     /// order (module doc). `set_conductances` must have been called for this operator.
-    pub(crate) fn substep<const N: usize>(
+    ///
+    /// Without Gamma (`conservative`) the field stays in two padded buffers, each sub-step
+    /// writing the next one's source, a_c + r_c dtau / V_c: the bits of updating the field in
+    /// place, without copying it into the source before every sub-step (a sixth of the sweep's
+    /// time on the dense scene). With `paper` the source is Gamma a, made from the field anew
+    /// each sub-step, as before.
+    pub(crate) fn substeps<const N: usize>(
         &mut self,
         grid: &TensorGrid,
         gamma: Option<&[f64]>,
         step_over_volume: &[f64],
         field: &mut [[f64; N]],
+        steps: usize,
     ) {
-        self.gather_source(grid, gamma, field);
-        let step_over_volume = &step_over_volume[..field.len()];
-        self.sum_rates(grid, field.len(), |c, r: [f64; N]| {
-            let s = step_over_volume[c];
-            for j in 0..N {
-                field[c][j] += r[j] * s;
+        if steps == 0 {
+            return;
+        }
+        let n = field.len();
+        let step_over_volume = &step_over_volume[..n];
+        if gamma.is_some() {
+            // (Writing the next sub-step's Gamma a while updating, instead of a pass of its own,
+            // was no faster: two stores per cell.)
+            for _ in 0..steps {
+                self.gather_source(grid, gamma, field);
+                sum_rates(
+                    grid,
+                    &self.conductance,
+                    &self.source,
+                    n,
+                    |c, _, r: [f64; N]| {
+                        let s = step_over_volume[c];
+                        for j in 0..N {
+                            field[c][j] += r[j] * s;
+                        }
+                    },
+                );
             }
-        });
+            return;
+        }
+        self.gather_source(grid, None, field);
+        let len = self.source.len();
+        if self.next.len() != len {
+            self.next.clear();
+            self.next.resize(len, 0.0);
+        }
+        let pad = grid.pad();
+        for _ in 0..steps {
+            let next = &mut self.next.as_chunks_mut::<N>().0[pad..pad + n];
+            sum_rates(
+                grid,
+                &self.conductance,
+                &self.source,
+                n,
+                |c, own, r: [f64; N]| {
+                    let s = step_over_volume[c];
+                    for j in 0..N {
+                        next[c][j] = own[j] + r[j] * s;
+                    }
+                },
+            );
+            std::mem::swap(&mut self.source, &mut self.next);
+        }
+        field.copy_from_slice(&self.source.as_chunks::<N>().0[pad..pad + n]);
     }
 
     /// The internal faces' part of a sub-step on a rank of a decomposed mesh: rate_c = sum_f
@@ -215,7 +266,13 @@ impl GridScratch {
     ) {
         self.gather_source(grid, gamma, field);
         let rate = &mut rate[..field.len()];
-        self.sum_rates(grid, field.len(), |c, r| rate[c] = r);
+        sum_rates(
+            grid,
+            &self.conductance,
+            &self.source,
+            field.len(),
+            |c, _, r| rate[c] = r,
+        );
     }
 
     /// The padded field the rates are gathered from: Gamma a (`gamma`) or a.
@@ -244,43 +301,51 @@ impl GridScratch {
             None => inner.copy_from_slice(field),
         }
     }
+}
 
-    /// Hands each cell's rate sum_f k_f (s_other - s_c) to `sink`, in cell order.
-    #[inline]
-    fn sum_rates<const N: usize>(
-        &self,
-        grid: &TensorGrid,
-        n: usize,
-        mut sink: impl FnMut(usize, [f64; N]),
-    ) {
-        let pad = grid.pad();
-        let source = &self.source.as_chunks::<N>().0;
-        let [sx, sy, sz] = grid.strides;
-        // Each slice is cell-aligned: index c of `lower_x` is cell c - s_x, and so on.
-        let at = |offset: usize| &source[offset..offset + n];
-        let (lower_z, lower_y, lower_x) = (at(pad - sz), at(pad - sy), at(pad - sx));
-        let (upper_x, upper_y, upper_z) = (at(pad + sx), at(pad + sy), at(pad + sz));
-        let centre = at(pad);
-        let k = |a: usize, offset: usize| &self.conductance[a][offset..offset + n];
-        let (k_lower_z, k_lower_y, k_lower_x) = (k(2, pad - sz), k(1, pad - sy), k(0, pad - sx));
-        let (k_upper_x, k_upper_y, k_upper_z) = (k(0, pad), k(1, pad), k(2, pad));
-        for c in 0..n {
-            let own = centre[c];
-            let mut r = [0.0; N];
-            for (kf, across) in [
-                (k_lower_z[c], lower_z[c]),
-                (k_lower_y[c], lower_y[c]),
-                (k_lower_x[c], lower_x[c]),
-                (k_upper_x[c], upper_x[c]),
-                (k_upper_y[c], upper_y[c]),
-                (k_upper_z[c], upper_z[c]),
-            ] {
-                for j in 0..N {
-                    r[j] += kf * (across[j] - own[j]);
-                }
+/// Hands each cell's s_c and rate sum_f k_f (s_other - s_c) to `sink`, in cell order, from the padded
+/// `source` and the conductances laid out by axis (a free function, so that a sink may write
+/// the scratch's other buffer).
+#[inline]
+fn sum_rates<const N: usize>(
+    grid: &TensorGrid,
+    conductance: &[Vec<f64>; 3],
+    source: &[f64],
+    n: usize,
+    mut sink: impl FnMut(usize, [f64; N], [f64; N]),
+) {
+    let pad = grid.pad();
+    let source = &source.as_chunks::<N>().0;
+    let [sx, sy, sz] = grid.strides;
+    // The x axis has stride 1 on every grid (`detect`), so a cell's x neighbours and its two x
+    // faces are read from one window each, at c, c + 1 and c + 2: fewer pointers than slices
+    // per neighbour, which leaves the loop without reloads from the stack.
+    debug_assert_eq!(sx, 1);
+    // Each slice is cell-aligned: index c of `lower_z` is cell c - s_z, and so on.
+    let at = |offset: usize| &source[offset..offset + n];
+    let (lower_z, lower_y) = (at(pad - sz), at(pad - sy));
+    let (upper_y, upper_z) = (at(pad + sy), at(pad + sz));
+    let along_x = &source[pad - 1..pad + n + 1];
+    let k = |a: usize, offset: usize| &conductance[a][offset..offset + n];
+    let (k_lower_z, k_lower_y) = (k(2, pad - sz), k(1, pad - sy));
+    let (k_upper_y, k_upper_z) = (k(1, pad), k(2, pad));
+    let k_along_x = &conductance[0][pad - 1..pad + n];
+    for c in 0..n {
+        let own = along_x[c + 1];
+        let mut r = [0.0; N];
+        for (kf, across) in [
+            (k_lower_z[c], lower_z[c]),
+            (k_lower_y[c], lower_y[c]),
+            (k_along_x[c], along_x[c]),
+            (k_along_x[c + 1], along_x[c + 2]),
+            (k_upper_y[c], upper_y[c]),
+            (k_upper_z[c], upper_z[c]),
+        ] {
+            for j in 0..N {
+                r[j] += kf * (across[j] - own[j]);
             }
-            sink(c, r);
         }
+        sink(c, own, r);
     }
 }
 
