@@ -56,8 +56,9 @@ BANDWIDTHS = (1.5, 2.0, 2.5)
 MESHES = ("uniform", "graded", "pipe")
 
 # The utility's configurations: default settings (alphaMin 0.01 as in the Rust tool, so that
-# hardly anything clips). diffusionPaper is the Rust tool's default row ("diffusion paper b=1.5
-# N=1"); the OpenFOAM default form is conservative.
+# hardly anything clips). diffusion is the OpenFOAM default (form conservative), as is the Rust
+# tool's default row; diffusionPaper matches the Rust tool's "diffusion paper b=1.5 N=1" rows,
+# made for solid fraction >= 0.3 and d/h >= 1 (the cross-check leaves out packings without one).
 CONFIGURATIONS = """\
     centre         { voidFractionModel centre;    centreProps    { alphaMin 0.01; } }
     divided        { voidFractionModel divided;   dividedProps   { alphaMin 0.01; } }
@@ -518,7 +519,7 @@ def write_report(path, rows, packings, cross, convergence, bandwidths, parallel,
         "before bounding (alphaMin 0.01); *conservation* |sum V_c alpha_p,c + clipped - "
         "particle volume| / particle volume. *diffusion* is the OpenFOAM default (form "
         "conservative, bandwidth 1.5, diffusionSteps 1), *diffusionPaper* form paper (the Rust "
-        "tool's default row). d/h is against the mean cell size h = L/n.",
+        "tool's `paper` rows). d/h is against the mean cell size h = L/n.",
         "",
         f"Meshes: {meshes_text}.",
         "",

@@ -38,6 +38,9 @@ use reference::exact_solid_fraction;
 const ALPHA_MIN: f64 = 0.01;
 /// The bandwidth (in diameters) the OpenFOAM `diffusion` model uses by default.
 const DEFAULT_BANDWIDTH: f64 = 1.5;
+/// The form the OpenFOAM `diffusion` model uses by default (`docs/models.md`: chosen on the
+/// Pareto front of the coupled runs).
+const DEFAULT_FORM: DiffusionForm = DiffusionForm::Conservative;
 const PHIS: [f64; 3] = [0.1, 0.3, 0.5];
 const RATIOS: [f64; 6] = [0.1, 0.2, 0.5, 1.0, 2.0, 3.0];
 
@@ -156,7 +159,7 @@ impl Model {
     }
     fn default_diffusion() -> Self {
         Self::Diffusion {
-            form: DiffusionForm::Paper,
+            form: DEFAULT_FORM,
             bandwidth: DEFAULT_BANDWIDTH,
             steps: 1,
         }
@@ -742,17 +745,19 @@ fn step_table(out: &mut String, costs: &[coupling_step::StepCost], diffusion: &s
     }
 }
 
-/// Worst max alpha_p over d/h = 1, 2, 3 at solid fraction 0.5, per bandwidth (`paper`, N = 1).
+/// Worst max alpha_p over d/h = 1, 2, 3 at solid fraction 0.5, per bandwidth (the default
+/// form, N = 1).
 fn bandwidth_choice(out: &mut String, variants: &[Row]) {
     out.push_str("## Choice of the default bandwidth\n\n");
     out.push_str(
         "| b (diameters) | worst max alpha_p, solid fraction 0.5, d/h 1-3 | RMS vs nominal, d/h 2, solid fraction 0.5 | sub-steps at d/h 1 / 2 / 3 | wall us at d/h 2 |\n|---|---|---|---|---|\n",
     );
+    let prefix = format!("diffusion {} b=", DEFAULT_FORM.name());
     let mut bands: Vec<f64> = Vec::new();
     for r in variants {
         if let Some(b) = r
             .model
-            .strip_prefix("diffusion paper b=")
+            .strip_prefix(prefix.as_str())
             .and_then(|rest| rest.strip_suffix(" N=1"))
             .and_then(|b| b.parse().ok())
         {
@@ -763,7 +768,7 @@ fn bandwidth_choice(out: &mut String, variants: &[Row]) {
     }
     let mut chosen = None;
     for b in bands {
-        let name = format!("diffusion paper b={b} N=1");
+        let name = format!("{prefix}{b} N=1");
         let worst = [1.0, 2.0, 3.0]
             .iter()
             .filter_map(|&q| find(variants, 0.5, q, &name).map(|r| r.max_solid))
