@@ -849,7 +849,8 @@ pub(crate) fn run_diffusion<const N: usize>(
             .set_conductances(grid, field.len(), &scratch.faces, key, update);
         Some(grid)
     });
-    // Serial: each sub-step updates the field as it gathers (no processor faces to add).
+    // Serial: each sub-step updates the field from the rates it gathers, with no processor faces
+    // to add (`conservative` keeps the field in the grid's two buffers until the last).
     if let (Some(grid), true) = (grid, processor.is_empty()) {
         let gamma = paper.then_some(gamma);
         scratch
@@ -1620,7 +1621,8 @@ mod tests {
                         let (alone, steps) = one(j, None, &mut DiffusionScratch::new());
                         assert_eq!(steps, plan.steps, "{label}");
                         // One component on the grid too, with the scratch of the four-component
-                        // sweep (its buffers reused at another width).
+                        // sweep, whose buffers are made anew for the other layout (component 2
+                        // is zero, so it is not swept).
                         let (on_grid, _) = one(j, Some(mesh.adjacency()), &mut scratch);
                         for (c, (four, (a, g))) in
                             together.iter().zip(alone.iter().zip(&on_grid)).enumerate()

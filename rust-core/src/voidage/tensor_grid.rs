@@ -137,8 +137,13 @@ pub(crate) struct GridScratch {
     /// The gathered field Gamma a (`paper`) or a, at pad + c; zero in the padding.
     source: Vec<f64>,
     /// The next sub-step's field, laid out as `source` (serial `conservative` sweeps, which
-    /// keep the field in these two buffers from the first sub-step to the last).
+    /// keep the field in these two buffers from the first sub-step to the last); zero in the
+    /// padding.
     next: Vec<f64>,
+    /// (components, cells, pad) of the layout of `source` and `next`: another layout makes both
+    /// anew, so that their padding, which no sweep writes, holds zeros and never the values of
+    /// another layout's cells.
+    layout: (usize, usize, usize),
 }
 
 impl GridScratch {
@@ -192,9 +197,9 @@ impl GridScratch {
     ///
     /// Without Gamma (`conservative`) the field stays in two padded buffers, each sub-step
     /// writing the next one's source, a_c + r_c dtau / V_c: the bits of updating the field in
-    /// place, without copying it into the source before every sub-step (a sixth of the sweep's
-    /// time on the dense scene). With `paper` the source is Gamma a, made from the field anew
-    /// each sub-step, as before.
+    /// place, without copying it into the source before every sub-step (14 % of the call on the
+    /// dense scene), for a second buffer of the source's size. With `paper` the source is
+    /// Gamma a, made from the field anew each sub-step.
     pub(crate) fn substeps<const N: usize>(
         &mut self,
         grid: &TensorGrid,
@@ -285,9 +290,11 @@ impl GridScratch {
         let n = field.len();
         let pad = grid.pad();
         let len = N * (n + 2 * pad);
-        if self.source.len() != len {
+        if self.layout != (N, n, pad) || self.source.len() != len {
             self.source.clear();
             self.source.resize(len, 0.0);
+            self.next.clear();
+            self.layout = (N, n, pad);
         }
         let inner = &mut self.source.as_chunks_mut::<N>().0[pad..pad + n];
         match gamma {
@@ -303,9 +310,9 @@ impl GridScratch {
     }
 }
 
-/// Hands each cell's s_c and rate sum_f k_f (s_other - s_c) to `sink`, in cell order, from the padded
-/// `source` and the conductances laid out by axis (a free function, so that a sink may write
-/// the scratch's other buffer).
+/// Hands each cell's s_c and rate sum_f k_f (s_other - s_c) to `sink`, in cell order, from the
+/// padded `source` and the conductances laid out by axis (a free function, so that a sink may
+/// write the scratch's other buffer).
 #[inline]
 fn sum_rates<const N: usize>(
     grid: &TensorGrid,
@@ -317,11 +324,13 @@ fn sum_rates<const N: usize>(
     let pad = grid.pad();
     let source = &source.as_chunks::<N>().0;
     let [sx, sy, sz] = grid.strides;
-    // The x axis has stride 1 on every grid (`detect`), so a cell's x neighbours and its two x
-    // faces are read from one window each, at c, c + 1 and c + 2: fewer pointers than slices
-    // per neighbour, which leaves the loop without reloads from the stack.
+    // The x axis has stride 1 on every grid (`detect` guarantees it), so a cell's x neighbours
+    // and itself are read from one window (index c is cell c - 1, c + 1 the cell, c + 2 cell
+    // c + 1) and its two x faces from another (c the face to c - 1, c + 1 the face to c + 1):
+    // fewer pointers than a slice per neighbour, which leaves the loop without reloads from
+    // the stack.
     debug_assert_eq!(sx, 1);
-    // Each slice is cell-aligned: index c of `lower_z` is cell c - s_z, and so on.
+    // The other slices are cell-aligned: index c of `lower_z` is cell c - s_z, and so on.
     let at = |offset: usize| &source[offset..offset + n];
     let (lower_z, lower_y) = (at(pad - sz), at(pad - sy));
     let (upper_y, upper_z) = (at(pad + sy), at(pad + sz));
@@ -381,5 +390,61 @@ mod tests {
             .unwrap();
         wrapped.neighbour[f] = 4;
         assert!(TensorGrid::detect(&wrapped.topology()).is_none());
+    }
+
+    /// A scratch used on one layout, then on another of the same buffer length (7 x 1 x 1
+    /// cells with four components, 6 x 4 x 1 with one: 36 entries each), holds zeros in the
+    /// padding of both buffers, which no sweep writes, and sweeps as a fresh scratch does.
+    #[test]
+    fn another_layout_of_the_same_length_starts_from_zero_padding() {
+        let sweep = |m: &BoxMesh, field: &mut [f64], scratch: &mut GridScratch| {
+            let grid = TensorGrid::detect(&m.topology()).unwrap();
+            let faces: Vec<(u32, u32, f64)> = (0..m.owner.len())
+                .map(|f| (m.owner[f] as u32, m.neighbour[f] as u32, m.coefficient[f]))
+                .collect();
+            let step_over_volume = vec![0.1 / m.coefficient[0]; m.volumes.len()];
+            scratch.set_conductances(
+                &grid,
+                m.volumes.len(),
+                &faces,
+                (m.owner.len() as u64, 0),
+                None,
+            );
+            match field.len() / m.volumes.len() {
+                4 => scratch.substeps(
+                    &grid,
+                    None,
+                    &step_over_volume,
+                    field.as_chunks_mut::<4>().0,
+                    3,
+                ),
+                _ => scratch.substeps(
+                    &grid,
+                    None,
+                    &step_over_volume,
+                    field.as_chunks_mut::<1>().0,
+                    3,
+                ),
+            }
+            grid.pad()
+        };
+        let (line, plane) = (BoxMesh::new(7, 1, 1, 0.1), BoxMesh::new(6, 4, 1, 0.1));
+        let mut four: Vec<f64> = (0..28).map(|i| 1.0 + i as f64).collect();
+        let mut scratch = GridScratch::default();
+        sweep(&line, &mut four, &mut scratch);
+        let start: Vec<f64> = (0..24).map(|i| (i % 5) as f64).collect();
+        let (mut reused, mut fresh) = (start.clone(), start);
+        let pad = sweep(&plane, &mut reused, &mut scratch);
+        sweep(&plane, &mut fresh, &mut GridScratch::default());
+        assert_eq!(scratch.source.len(), 36);
+        for buffer in [&scratch.source, &scratch.next] {
+            assert!(buffer[..pad]
+                .iter()
+                .chain(&buffer[pad + 24..])
+                .all(|&v| v == 0.0));
+        }
+        for (r, f) in reused.iter().zip(&fresh) {
+            assert_eq!(r.to_bits(), f.to_bits());
+        }
     }
 }
