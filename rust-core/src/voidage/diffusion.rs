@@ -949,13 +949,19 @@ fn build_gamma(
             .min(MAX_LAYERS) as i32;
         origin.next.push((c as u32, layers));
     }
-    // Gamma follows from the seeds (cells and layers) alone. Serial, on an owned mesh, the
-    // seeds of the Gamma held keep it (the common step: every coarse particle stayed in its
-    // cell). Decomposed meshes rebuild: the regions continue across the processor faces.
-    let mesh = adjacency
-        .filter(|_| processor.is_empty())
-        .map(CellFaces::id);
-    if mesh.is_some() && origin.mesh == mesh && origin.next == origin.seeds {
+    // Gamma follows from the seeds (cells and layers) alone: on an owned mesh, the seeds of
+    // the Gamma held keep it (the common step: every coarse particle stayed in its cell). On a
+    // decomposed mesh the regions continue across the processor faces, so a rank's Gamma
+    // follows from every rank's seeds: it is kept only when no rank's seeds changed, which one
+    // reduction tells every rank alike (collective).
+    let mesh = adjacency.map(CellFaces::id);
+    let unchanged = mesh.is_some() && origin.mesh == mesh && origin.next == origin.seeds;
+    let keep = if processor.is_empty() {
+        unchanged
+    } else {
+        halo.reduce_max(f64::from(u8::from(!unchanged))) == 0.0
+    };
+    if keep {
         return;
     }
     origin.seeds.clone_from(&origin.next);
@@ -1700,6 +1706,109 @@ mod parallel_tests {
             coefficient: &proc_coeff,
         };
         (DiffusionMesh::new(&topo, &procs).unwrap(), global)
+    }
+
+    /// Decomposed, the Gamma held is kept only when no rank's seeds changed: a second call with
+    /// the same particles keeps it on both ranks, and moving one coarse particle on rank 0
+    /// rebuilds it on both (its region continues into rank 1); every call gives the serial field.
+    #[test]
+    fn two_ranks_keep_and_rebuild_gamma_together() {
+        let m = BoxMesh::new(10, 6, 6, 0.01);
+        let mut rng = SplitMix64::new(5);
+        let mut pos = Vec::new();
+        let mut cells = Vec::new();
+        for _ in 0..30 {
+            let c = m.cell(
+                rng.below(10) as usize,
+                rng.below(6) as usize,
+                rng.below(6) as usize,
+            );
+            pos.push(m.centres[c]);
+            cells.push(c as i32);
+        }
+        let radii: Vec<f64> = (0..30)
+            .map(|n| if n < 10 { 0.008 } else { 0.0005 })
+            .collect();
+        // Particle 0 is coarse, on rank 0 (i = 3, next to the split at i = 4), then moved in y.
+        let placed = |j: usize| {
+            let (mut pos, mut cells) = (pos.clone(), cells.clone());
+            let c = m.cell(3, j, 2);
+            pos[0] = m.centres[c];
+            cells[0] = c as i32;
+            (pos, cells)
+        };
+        let calls = [placed(2), placed(2), placed(3)];
+        let form = DiffusionForm::Conservative;
+        let mut serial = DiffusionVoidage::new(0.05, 1.2, 0.2, 1, form).unwrap();
+        let expected: Vec<Vec<f64>> = calls
+            .iter()
+            .map(|(pos, cells)| {
+                let view = ParticleView::new(pos, pos, &radii, cells).unwrap();
+                let mut alpha = vec![0.0; m.volumes.len()];
+                let mut pa = vec![0.0; pos.len()];
+                serial
+                    .compute(&view, &m.topology(), &mut alpha, &mut pa)
+                    .unwrap();
+                alpha
+            })
+            .collect();
+        let barrier = Arc::new(Barrier::new(2));
+        let slots = Arc::new(Mutex::new([Vec::new(), Vec::new()]));
+        let results: Vec<_> = std::thread::scope(|s| {
+            let handles: Vec<_> = (0..2)
+                .map(|r| {
+                    let (mesh, global) = sub_mesh(&m, 4, r);
+                    let mut halo = ThreadHalo {
+                        rank: r,
+                        barrier: barrier.clone(),
+                        slots: slots.clone(),
+                    };
+                    let (calls, radii, n_all) = (&calls, &radii, m.volumes.len());
+                    s.spawn(move || {
+                        let mut index = vec![-1_i32; n_all];
+                        for (l, &g) in global.iter().enumerate() {
+                            index[g] = l as i32;
+                        }
+                        let mut model = DiffusionVoidage::new(0.05, 1.2, 0.2, 1, form).unwrap();
+                        let mut out = Vec::new();
+                        for (pos, cells) in calls {
+                            let local: Vec<i32> =
+                                cells.iter().map(|&c| index[c as usize]).collect();
+                            let view = ParticleView::new(pos, pos, radii, &local).unwrap();
+                            let mut a = vec![0.0; global.len()];
+                            let mut pa = vec![0.0; pos.len()];
+                            model
+                                .compute_on(&view, &mesh, &mut halo, &mut a, &mut pa)
+                                .unwrap();
+                            out.push((a, model.gamma_origin.version));
+                        }
+                        (global, out)
+                    })
+                })
+                .collect();
+            handles.into_iter().map(|h| h.join().unwrap()).collect()
+        });
+        for (rank, (global, out)) in results.iter().enumerate() {
+            let versions: Vec<u64> = out.iter().map(|(_, v)| *v).collect();
+            assert_eq!(
+                versions[1], versions[0],
+                "rank {rank}: Gamma kept, {versions:?}"
+            );
+            assert!(
+                versions[2] > versions[1],
+                "rank {rank}: Gamma rebuilt, {versions:?}"
+            );
+            for (call, (a, _)) in out.iter().enumerate() {
+                for (l, &g) in global.iter().enumerate() {
+                    assert!(
+                        (a[l] - expected[call][g]).abs() < 1e-12,
+                        "rank {rank}, call {call}, cell {g}: {} against {}",
+                        a[l],
+                        expected[call][g]
+                    );
+                }
+            }
+        }
     }
 
     #[test]

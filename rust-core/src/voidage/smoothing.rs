@@ -902,6 +902,45 @@ pub(crate) fn run_diffusion<const N: usize>(
         rate.fill([0.0; N]);
     }
     *rate_dirty = true;
+    // The exchange of the processor cells' values and their faces' fluxes into the rates: one
+    // collective call per sub-step, on every rank, with or without processor faces; one
+    // message per neighbour rank for all N components.
+    let mut processor_faces = |field: &[[f64; N]], rate: &mut [[f64; N]]| {
+        for (j, part) in processor_local
+            .chunks_exact_mut(n_processor.max(1))
+            .enumerate()
+        {
+            for (l, &c) in part.iter_mut().zip(processor.cells) {
+                *l = field[c as usize][j];
+            }
+        }
+        halo.exchange(processor_local, processor_remote);
+        for i in 0..n_processor {
+            let p = processor.cells[i] as usize;
+            let k = processor_conductance[i];
+            for j in 0..N {
+                let remote = processor_remote[j * n_processor + i];
+                rate[p][j] += if paper {
+                    k * (processor_gamma[i] * remote - gamma[p] * field[p][j])
+                } else {
+                    k * (remote - field[p][j])
+                };
+            }
+        }
+    };
+    // A rank of a decomposed box with `conservative`: the field stays in the grid's buffers.
+    if let (Some(grid), false) = (grid, paper) {
+        grid_scratch.substeps_with_processor_faces(
+            grid,
+            step_over_volume,
+            field,
+            rate,
+            steps,
+            processor_faces,
+        );
+        *rate_dirty = false;
+        return steps;
+    }
     if adjacency.is_some() && paper {
         weighted.fill([0.0; N]); // zero outside the reach, as the field there
     }
@@ -937,29 +976,7 @@ pub(crate) fn run_diffusion<const N: usize>(
         } else {
             add_face_fluxes(faces.iter().copied(), source, rate);
         }
-        // Collective: called on every rank, with or without processor faces; one message per
-        // neighbour rank for all N components.
-        for (j, part) in processor_local
-            .chunks_exact_mut(n_processor.max(1))
-            .enumerate()
-        {
-            for (l, &c) in part.iter_mut().zip(processor.cells) {
-                *l = field[c as usize][j];
-            }
-        }
-        halo.exchange(processor_local, processor_remote);
-        for i in 0..n_processor {
-            let p = processor.cells[i] as usize;
-            let k = processor_conductance[i];
-            for j in 0..N {
-                let remote = processor_remote[j * n_processor + i];
-                rate[p][j] += if paper {
-                    k * (processor_gamma[i] * remote - gamma[p] * field[p][j])
-                } else {
-                    k * (remote - field[p][j])
-                };
-            }
-        }
+        processor_faces(field, rate);
         let update = |a: &mut [f64; N], r: &mut [f64; N], s: f64| {
             for j in 0..N {
                 a[j] += r[j] * s;
@@ -1596,6 +1613,8 @@ mod tests {
                         &mut together,
                         &mut scratch,
                     );
+                    // The rates are left at zero for the next call, whichever sweep it takes.
+                    assert!(scratch.rate.iter().all(|&r| r == 0.0), "{label}");
                     // One component of `start`, diffused with or without the cell rows (the
                     // grid needs them).
                     let one = |j: usize, rows, scratch: &mut DiffusionScratch| {

@@ -259,6 +259,57 @@ impl GridScratch {
         field.copy_from_slice(&self.source.as_chunks::<N>().0[pad..pad + n]);
     }
 
+    /// `steps` explicit sub-steps of `conservative` over the whole grid of a rank of a
+    /// decomposed mesh. Each sub-step gathers the internal faces' rates (as
+    /// [`GridScratch::internal_rates`]), lets `processor_faces` add the processor faces' fluxes
+    /// to them from the sub-step's field (a halo exchange: called on every rank, once per
+    /// sub-step), and writes a_c + rate_c dtau / V_c into the other buffer, leaving the rates at
+    /// zero. The field stays in the two buffers until the last sub-step, as in
+    /// [`GridScratch::substeps`]: the face sweep's bits without a copy per sub-step.
+    pub(crate) fn substeps_with_processor_faces<const N: usize>(
+        &mut self,
+        grid: &TensorGrid,
+        step_over_volume: &[f64],
+        field: &mut [[f64; N]],
+        rate: &mut [[f64; N]],
+        steps: usize,
+        mut processor_faces: impl FnMut(&[[f64; N]], &mut [[f64; N]]),
+    ) {
+        if steps == 0 {
+            return;
+        }
+        let n = field.len();
+        let (step_over_volume, rate) = (&step_over_volume[..n], &mut rate[..n]);
+        self.gather_source(grid, None, field);
+        let len = self.source.len();
+        if self.next.len() != len {
+            self.next.clear();
+            self.next.resize(len, 0.0);
+        }
+        let pad = grid.pad();
+        for _ in 0..steps {
+            sum_rates(grid, &self.conductance, &self.source, n, |c, _, r| {
+                rate[c] = r
+            });
+            let current = &self.source.as_chunks::<N>().0[pad..pad + n];
+            processor_faces(current, rate);
+            let next = &mut self.next.as_chunks_mut::<N>().0[pad..pad + n];
+            for (((a, r), s), own) in next
+                .iter_mut()
+                .zip(rate.iter_mut())
+                .zip(step_over_volume)
+                .zip(current)
+            {
+                for j in 0..N {
+                    a[j] = own[j] + r[j] * s;
+                    r[j] = 0.0;
+                }
+            }
+            std::mem::swap(&mut self.source, &mut self.next);
+        }
+        field.copy_from_slice(&self.source.as_chunks::<N>().0[pad..pad + n]);
+    }
+
     /// The internal faces' part of a sub-step on a rank of a decomposed mesh: rate_c = sum_f
     /// k_f (s_other - s_c) over the internal faces, in the face sweep's order, so that the
     /// processor faces' fluxes can then be added and the field updated as the sweep does.
