@@ -1708,6 +1708,40 @@ mod parallel_tests {
         (DiffusionMesh::new(&topo, &procs).unwrap(), global)
     }
 
+    /// Runs `rank` on the two ranks of the box split at i = 4, each on a thread with its mesh,
+    /// the global index of each local cell, the local index of each global cell (-1: the other
+    /// rank's) and its halo; returns each rank's global cells and result.
+    fn on_two_ranks<T: Send>(
+        m: &BoxMesh,
+        rank: impl Fn(&DiffusionMesh, &[usize], &[i32], &mut ThreadHalo) -> T + Sync,
+    ) -> Vec<(Vec<usize>, T)> {
+        let barrier = Arc::new(Barrier::new(2));
+        let slots = Arc::new(Mutex::new([Vec::new(), Vec::new()]));
+        std::thread::scope(|s| {
+            let handles: Vec<_> = (0..2)
+                .map(|r| {
+                    let (mesh, global) = sub_mesh(m, 4, r);
+                    let mut halo = ThreadHalo {
+                        rank: r,
+                        barrier: barrier.clone(),
+                        slots: slots.clone(),
+                    };
+                    let rank = &rank;
+                    let n_all = m.volumes.len();
+                    s.spawn(move || {
+                        let mut index = vec![-1_i32; n_all];
+                        for (l, &g) in global.iter().enumerate() {
+                            index[g] = l as i32;
+                        }
+                        let result = rank(&mesh, &global, &index, &mut halo);
+                        (global, result)
+                    })
+                })
+                .collect();
+            handles.into_iter().map(|h| h.join().unwrap()).collect()
+        })
+    }
+
     /// Decomposed, the Gamma held is kept only when no rank's seeds changed: a second call with
     /// the same particles keeps it on both ranks, and moving one coarse particle on rank 0
     /// rebuilds it on both (its region continues into rank 1); every call gives the serial field.
@@ -1752,41 +1786,20 @@ mod parallel_tests {
                 alpha
             })
             .collect();
-        let barrier = Arc::new(Barrier::new(2));
-        let slots = Arc::new(Mutex::new([Vec::new(), Vec::new()]));
-        let results: Vec<_> = std::thread::scope(|s| {
-            let handles: Vec<_> = (0..2)
-                .map(|r| {
-                    let (mesh, global) = sub_mesh(&m, 4, r);
-                    let mut halo = ThreadHalo {
-                        rank: r,
-                        barrier: barrier.clone(),
-                        slots: slots.clone(),
-                    };
-                    let (calls, radii, n_all) = (&calls, &radii, m.volumes.len());
-                    s.spawn(move || {
-                        let mut index = vec![-1_i32; n_all];
-                        for (l, &g) in global.iter().enumerate() {
-                            index[g] = l as i32;
-                        }
-                        let mut model = DiffusionVoidage::new(0.05, 1.2, 0.2, 1, form).unwrap();
-                        let mut out = Vec::new();
-                        for (pos, cells) in calls {
-                            let local: Vec<i32> =
-                                cells.iter().map(|&c| index[c as usize]).collect();
-                            let view = ParticleView::new(pos, pos, radii, &local).unwrap();
-                            let mut a = vec![0.0; global.len()];
-                            let mut pa = vec![0.0; pos.len()];
-                            model
-                                .compute_on(&view, &mesh, &mut halo, &mut a, &mut pa)
-                                .unwrap();
-                            out.push((a, model.gamma_origin.version));
-                        }
-                        (global, out)
-                    })
-                })
-                .collect();
-            handles.into_iter().map(|h| h.join().unwrap()).collect()
+        let results = on_two_ranks(&m, |mesh, global, index, halo| {
+            let mut model = DiffusionVoidage::new(0.05, 1.2, 0.2, 1, form).unwrap();
+            let mut out = Vec::new();
+            for (pos, cells) in &calls {
+                let local: Vec<i32> = cells.iter().map(|&c| index[c as usize]).collect();
+                let view = ParticleView::new(pos, pos, &radii, &local).unwrap();
+                let mut a = vec![0.0; global.len()];
+                let mut pa = vec![0.0; pos.len()];
+                model
+                    .compute_on(&view, mesh, halo, &mut a, &mut pa)
+                    .unwrap();
+                out.push((a, model.gamma_origin.version));
+            }
+            out
         });
         for (rank, (global, out)) in results.iter().enumerate() {
             let versions: Vec<u64> = out.iter().map(|(_, v)| *v).collect();
@@ -1856,47 +1869,24 @@ mod parallel_tests {
                 .smooth_exchange(&m.topology(), &mut ksl, &mut us)
                 .unwrap();
 
-            let barrier = Arc::new(Barrier::new(2));
-            let slots = Arc::new(Mutex::new([Vec::new(), Vec::new()]));
-            let results: Vec<_> = std::thread::scope(|s| {
-                let handles: Vec<_> = (0..2)
-                    .map(|r| {
-                        let (mesh, global) = sub_mesh(&m, 4, r);
-                        let mut halo = ThreadHalo {
-                            rank: r,
-                            barrier: barrier.clone(),
-                            slots: slots.clone(),
-                        };
-                        let (pos, radii, cells) = (&pos, &radii, &cells);
-                        let n_all = m.volumes.len();
-                        let (ksl0, us0) = (&ksl0, &us0);
-                        s.spawn(move || {
-                            let mut index = vec![-1_i32; n_all];
-                            for (l, &g) in global.iter().enumerate() {
-                                index[g] = l as i32;
-                            }
-                            let local_cells: Vec<i32> =
-                                cells.iter().map(|&c| index[c as usize]).collect();
-                            let view = ParticleView::new(pos, pos, radii, &local_cells).unwrap();
-                            let mut model = DiffusionVoidage::new(0.05, 1.2, 0.2, 2, form).unwrap();
-                            let mut a = vec![0.0; global.len()];
-                            let mut pa = vec![0.0; pos.len()];
-                            model
-                                .compute_on(&view, &mesh, &mut halo, &mut a, &mut pa)
-                                .unwrap();
-                            let mut k: Vec<f64> = global.iter().map(|&g| ksl0[g]).collect();
-                            let mut u: Vec<[f64; 3]> = global.iter().map(|&g| us0[g]).collect();
-                            model
-                                .smooth_exchange_on(&mesh, &mut halo, &mut k, &mut u)
-                                .unwrap();
-                            (global, a, k, u)
-                        })
-                    })
-                    .collect();
-                handles.into_iter().map(|h| h.join().unwrap()).collect()
+            let results = on_two_ranks(&m, |mesh, global, index, halo| {
+                let local_cells: Vec<i32> = cells.iter().map(|&c| index[c as usize]).collect();
+                let view = ParticleView::new(&pos, &pos, &radii, &local_cells).unwrap();
+                let mut model = DiffusionVoidage::new(0.05, 1.2, 0.2, 2, form).unwrap();
+                let mut a = vec![0.0; global.len()];
+                let mut pa = vec![0.0; pos.len()];
+                model
+                    .compute_on(&view, mesh, halo, &mut a, &mut pa)
+                    .unwrap();
+                let mut k: Vec<f64> = global.iter().map(|&g| ksl0[g]).collect();
+                let mut u: Vec<[f64; 3]> = global.iter().map(|&g| us0[g]).collect();
+                model
+                    .smooth_exchange_on(mesh, halo, &mut k, &mut u)
+                    .unwrap();
+                (a, k, u)
             });
             let mut max_diff = 0.0_f64;
-            for (global, a, k, u) in results {
+            for (global, (a, k, u)) in results {
                 for (l, &g) in global.iter().enumerate() {
                     max_diff = max_diff.max((a[l] - alpha[g]).abs());
                     max_diff = max_diff.max((k[l] - ksl[g]).abs() / 7.0);

@@ -233,12 +233,7 @@ impl GridScratch {
             }
             return;
         }
-        self.gather_source(grid, None, field);
-        let len = self.source.len();
-        if self.next.len() != len {
-            self.next.clear();
-            self.next.resize(len, 0.0);
-        }
+        self.start_two_buffers(grid, field);
         let pad = grid.pad();
         for _ in 0..steps {
             let next = &mut self.next.as_chunks_mut::<N>().0[pad..pad + n];
@@ -280,12 +275,7 @@ impl GridScratch {
         }
         let n = field.len();
         let (step_over_volume, rate) = (&step_over_volume[..n], &mut rate[..n]);
-        self.gather_source(grid, None, field);
-        let len = self.source.len();
-        if self.next.len() != len {
-            self.next.clear();
-            self.next.resize(len, 0.0);
-        }
+        self.start_two_buffers(grid, field);
         let pad = grid.pad();
         for _ in 0..steps {
             sum_rates(grid, &self.conductance, &self.source, n, |c, _, r| {
@@ -329,6 +319,17 @@ impl GridScratch {
             field.len(),
             |c, _, r| rate[c] = r,
         );
+    }
+
+    /// The field in `source` and `next` sized alike, for the sweeps that keep the field in
+    /// the two buffers (`conservative`).
+    fn start_two_buffers<const N: usize>(&mut self, grid: &TensorGrid, field: &[[f64; N]]) {
+        self.gather_source(grid, None, field);
+        let len = self.source.len();
+        if self.next.len() != len {
+            self.next.clear();
+            self.next.resize(len, 0.0);
+        }
     }
 
     /// The padded field the rates are gathered from: Gamma a (`gamma`) or a.
