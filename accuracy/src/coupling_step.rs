@@ -41,9 +41,11 @@ enum Interpolation {
     SizeWeighted,
 }
 
-/// The three pipelines: `centre` + cellValue (stock CFDEM, with `diffusion`'s alphaMin),
-/// `diffusion` + cellValue and `diffusion` + sizeWeighted (the paper's pair), each `reps` times, interleaved so that all see
-/// the same spells of the host; best time per stage.
+/// The four pipelines: `centre` + cellValue (stock CFDEM, with `diffusion`'s alphaMin),
+/// `diffusion` + cellValue, `diffusion` + sizeWeighted (the paper's pair) and `diffusion` +
+/// cellValue with the exchange fields smoothed too (`smoothExchange yes`, the default: Ksl and
+/// Ksl Us diffused like the voidage, timed with the exchange stage), each `reps` times,
+/// interleaved so that all see the same spells of the host; best time per stage.
 pub fn measure(
     mesh: &BoxMesh,
     particles: &ParticleView,
@@ -66,12 +68,17 @@ pub fn measure(
     let grad_p = vec![[0.0, 0.0, -2000.0]; n_cells];
 
     let centre = CentreVoidage::new(diffusion.alpha_min())?;
-    let mut diffusion = [diffusion.clone(), diffusion.clone()];
+    let mut diffusion = [diffusion.clone(), diffusion.clone(), diffusion.clone()];
     let pipelines = [
         ("centre + cellValue", Interpolation::CellValue),
         ("diffusion + cellValue", Interpolation::CellValue),
         ("diffusion + sizeWeighted", Interpolation::SizeWeighted),
+        (
+            "diffusion + cellValue + smoothExchange",
+            Interpolation::CellValue,
+        ),
     ];
+    let smooth_exchange = |p: usize| p == 3;
     let mut alpha = vec![0.0; n_cells];
     let mut alpha_p = vec![0.0; n];
     let (mut u_p, mut grad_p_p) = (vec![[0.0; 3]; n], vec![[0.0; 3]; n]);
@@ -90,7 +97,7 @@ pub fn measure(
         ForceModel::ErgunWenYuDrag(ErgunWenYu::default()),
         ForceModel::PressureGradient,
     ];
-    let mut best = [[f64::INFINITY; 4]; 3];
+    let mut best = [[f64::INFINITY; 4]; 4];
     for _ in 0..reps {
         for (p, &(_, interpolation)) in pipelines.iter().enumerate() {
             let t0 = Instant::now();
@@ -142,6 +149,9 @@ pub fn measure(
                 &mut us,
                 &mut source,
             )?;
+            if smooth_exchange(p) {
+                diffusion[p - 1].smooth_exchange_on(&dmesh, &mut SerialHalo, &mut ksl, &mut us)?;
+            }
             let t4 = Instant::now();
             let stages = [t1 - t0, t2 - t1, t3 - t2, t4 - t3];
             for (b, t) in best[p].iter_mut().zip(stages) {

@@ -720,7 +720,8 @@ fn step_table(out: &mut String, costs: &[coupling_step::StepCost], diffusion: &s
         "\n### The whole coupling step (the same scene, d/h = 2)\n\n\
          What the Rust core does per coupling step once the particles are located: the voidage \
          model (`diffusion` is {diffusion}), U and grad p at the particles, the drag \
-         (ErgunWenYu) and pressure-gradient forces, and the exchange fields Ksl and Us. Best \
+         (ErgunWenYu) and pressure-gradient forces, and the exchange fields Ksl and Us (in the \
+         last row also diffused like the voidage, `smoothExchange yes`, the model's default). Best \
          of the same repetitions, the pipelines interleaved. The particles are in random order \
          with respect to the cells, as LIGGGHTS' tag order is after mixing; the solver's field \
          work and the hand-over to LIGGGHTS, the same for every model, are not included.\n\n\

@@ -755,7 +755,11 @@ fn diffusion(c: &mut Criterion, meta: &mut Meta) {
 /// same mesh (two faces swapped, so that its face order is not the grid's): the accuracy
 /// benchmark's dense scene, 31^3 cells, 5000 particles of d / h = 2 (all coarse), `paper` and
 /// `conservative` (ids `grid`, `faces` and `grid_conservative`, `faces_conservative`), b = 1.5
-/// (15 sub-steps), on the solver's own mesh (`compute_on`). Both sweeps give the same bits.
+/// (15 sub-steps), on the solver's own mesh (`compute_on`). The grid and face sweeps give the
+/// same bits, except `grid_conservative`: Gamma is 1 in every cell of the uniform box, so it
+/// takes the uniform sweep (one conductance, ghost walls; round-off apart). `grid_general`
+/// times the general grid loop on the same scene: one cell's volume is 1e-12 larger, so the
+/// cells' dtau / V differ and the uniform sweep does not apply (the same operator to 1e-12).
 fn grid_sweep(c: &mut Criterion) {
     use coupling_core::voidage::{DiffusionMesh, ProcessorFaces, SerialHalo};
     let mesh = BoxMesh::cubic([31, 31, 31], H);
@@ -773,9 +777,21 @@ fn grid_sweep(c: &mut Criterion) {
         &mesh.sizes,
     )
     .unwrap();
+    let mut volumes = mesh.volumes.clone();
+    let middle = volumes.len() / 2;
+    volumes[middle] *= 1.0 + 1e-12;
+    let unequal = coupling_core::MeshTopology::new(
+        &mesh.owner,
+        &mesh.neighbour,
+        &mesh.coefficient,
+        &volumes,
+        &mesh.sizes,
+    )
+    .unwrap();
     let mut g = c.benchmark_group("grid_sweep");
     let cases = [
         ("grid", mesh.topology(), DiffusionForm::Paper),
+        ("grid_general", unequal, DiffusionForm::Conservative),
         ("faces", shuffled, DiffusionForm::Paper),
         (
             "grid_conservative",

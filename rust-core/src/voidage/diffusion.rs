@@ -897,6 +897,8 @@ struct GammaOrigin {
     /// Mesh of `seeds` (`None`: not comparable, rebuild).
     mesh: Option<u64>,
     seeds: Vec<(u32, i32)>,
+    /// Bits of the kernel's standard deviation the layers of `seeds` were counted for, m.
+    sigma: u64,
     /// The seeds of the call being made.
     next: Vec<(u32, i32)>,
     version: u64,
@@ -941,30 +943,46 @@ fn build_gamma(
     origin: &mut GammaOrigin,
 ) {
     let sigma = (2.0 * tau).sqrt();
-    origin.next.clear();
-    for i in (0..particles.len()).filter(|&i| selected(i)) {
-        let c = particles.cells[i] as usize;
-        let layers = (3.0_f64.sqrt() * REGION_SIGMAS * sigma / topology.cell_size[c])
-            .ceil()
-            .min(MAX_LAYERS) as i32;
-        origin.next.push((c as u32, layers));
-    }
     // Gamma follows from the seeds (cells and layers) alone: on an owned mesh, the seeds of
     // the Gamma held keep it (the common step: every coarse particle stayed in its cell). On a
     // decomposed mesh the regions continue across the processor faces, so a rank's Gamma
     // follows from every rank's seeds: it is kept only when no rank's seeds changed, which one
     // reduction tells every rank alike (collective).
     let mesh = adjacency.map(CellFaces::id);
-    let unchanged = mesh.is_some() && origin.mesh == mesh && origin.next == origin.seeds;
+    let same_mesh = mesh.is_some() && origin.mesh == mesh;
+    // A seed's layers follow from its cell and sigma on the mesh: with the sigma of the seeds
+    // held, the same cells in the same order are the same seeds, without a division each.
+    let same_cells = same_mesh && origin.sigma == sigma.to_bits() && {
+        let mut held = origin.seeds.iter();
+        (0..particles.len()).filter(|&i| selected(i)).all(|i| {
+            held.next()
+                .is_some_and(|&(c, _)| c as i32 == particles.cells[i])
+        }) && held.next().is_none()
+    };
+    let unchanged = same_cells || {
+        origin.next.clear();
+        for i in (0..particles.len()).filter(|&i| selected(i)) {
+            let c = particles.cells[i] as usize;
+            let layers = (3.0_f64.sqrt() * REGION_SIGMAS * sigma / topology.cell_size[c])
+                .ceil()
+                .min(MAX_LAYERS) as i32;
+            origin.next.push((c as u32, layers));
+        }
+        same_mesh && origin.next == origin.seeds
+    };
     let keep = if processor.is_empty() {
         unchanged
     } else {
         halo.reduce_max(f64::from(u8::from(!unchanged))) == 0.0
     };
+    // Kept, the seeds held are also those of this sigma.
+    origin.sigma = sigma.to_bits();
     if keep {
         return;
     }
-    origin.seeds.clone_from(&origin.next);
+    if !same_cells {
+        origin.seeds.clone_from(&origin.next);
+    }
     origin.mesh = mesh;
     origin.version += 1;
     reach.fill(-1);
@@ -1427,20 +1445,64 @@ mod tests {
                 let rep2 = b
                     .compute_on(&cloud.view(), &mesh, &mut SerialHalo, &mut alpha2, &mut pa2)
                     .unwrap();
-                assert_eq!(alpha, alpha2, "{form:?} with {n_coarse} coarse");
-                assert_eq!(pa, pa2);
-                assert_eq!(rep, rep2);
+                // The dense cloud's Gamma is 1 in every cell of this uniform box, so its
+                // `conservative` sweep on the owned mesh is the uniform one, whose sums differ
+                // from the face sweep's by round-off; every other case is the same bits
+                // (`perClass` diffuses each of these diameters on its own, with a Gamma that
+                // is not 1 everywhere).
+                let label = format!("{form:?} with {n_coarse} coarse");
+                let uniform = b.scratch.uniform_sweeps() > 0;
+                assert_eq!(
+                    uniform,
+                    n_coarse == 200 && form == DiffusionForm::Conservative,
+                    "{label}"
+                );
+                if uniform {
+                    assert_close(&alpha, &alpha2, 1e-14, &label);
+                    assert_close(&pa, &pa2, 1e-14, &label);
+                    assert_eq!(rep.clipped_cells, rep2.clipped_cells);
+                    assert_eq!(rep.particle_volume, rep2.particle_volume);
+                    let max = (rep.max_solid_fraction, rep2.max_solid_fraction);
+                    assert!((max.0 - max.1).abs() <= 1e-14 * max.0, "{label}: {max:?}");
+                } else {
+                    assert_eq!(alpha, alpha2, "{label}");
+                    assert_eq!(pa, pa2);
+                    assert_eq!(rep, rep2);
+                }
                 assert_eq!(a.gamma(), b.gamma());
                 let n = m.volumes.len();
                 let mut k1: Vec<f64> = (0..n).map(|c| if c % 5 == 0 { 3.0 } else { 0.0 }).collect();
                 let mut u1: Vec<[f64; 3]> = (0..n).map(|c| [c as f64, 0.5, -1.0]).collect();
                 let (mut k2, mut u2) = (k1.clone(), u1.clone());
                 a.smooth_exchange(&m.topology(), &mut k1, &mut u1).unwrap();
+                let before = b.scratch.uniform_sweeps();
                 b.smooth_exchange_on(&mesh, &mut SerialHalo, &mut k2, &mut u2)
                     .unwrap();
-                assert_eq!(k1, k2);
-                assert_eq!(u1, u2);
+                // `perClass` smooths the exchange fields with `conservative` over the union of
+                // the classes' regions, here every cell: the uniform sweep too.
+                let uniform = b.scratch.uniform_sweeps() > before;
+                assert_eq!(uniform, n_coarse == 200 && form != DiffusionForm::Paper);
+                if uniform {
+                    assert_close(&k1, &k2, 1e-14, &label);
+                    let flat = |u: &[[f64; 3]]| u.iter().flatten().copied().collect::<Vec<_>>();
+                    assert_close(&flat(&u1), &flat(&u2), 1e-14, &label);
+                } else {
+                    assert_eq!(k1, k2);
+                    assert_eq!(u1, u2);
+                }
             }
+        }
+    }
+
+    /// |a_i - b_i| <= rel max_i |a_i| for every i.
+    fn assert_close(a: &[f64], b: &[f64], rel: f64, label: &str) {
+        assert_eq!(a.len(), b.len(), "{label}");
+        let scale = a.iter().fold(0.0_f64, |m, v| m.max(v.abs()));
+        for (i, (x, y)) in a.iter().zip(b).enumerate() {
+            assert!(
+                (x - y).abs() <= rel * scale,
+                "{label}, entry {i}: {x} vs {y}"
+            );
         }
     }
 
@@ -1625,6 +1687,52 @@ mod tests {
             model.smooth_cell_field(&topo, &mut field).unwrap();
             assert!(field.iter().all(|&x| x.is_finite()));
         }
+    }
+
+    /// The kept Gamma compares the coarse particles' cells only while sigma is that of the
+    /// seeds held: the same cells with a larger diameter (more layers) make it again, the same
+    /// call twice keeps it, and a particle that becomes fine drops its region; each Gamma
+    /// equals a fresh model's.
+    #[test]
+    fn kept_gamma_follows_the_kernel_width_of_the_same_cells() {
+        use crate::voidage::{DiffusionMesh, ProcessorFaces, SerialHalo};
+        let m = BoxMesh::new(30, 30, 30, 0.01);
+        let mesh = DiffusionMesh::new(&m.topology(), &ProcessorFaces::default()).unwrap();
+        let cloud = |d: [f64; 2]| {
+            let mut cloud = Cloud::new();
+            cloud.push(&m, [5, 5, 5], d[0]);
+            cloud.push(&m, [24, 20, 15], d[1]);
+            cloud
+        };
+        let mut model =
+            DiffusionVoidage::new(0.05, 1.0, 0.2, 1, DiffusionForm::Conservative).unwrap();
+        let mut versions = Vec::new();
+        for d in [[0.01, 0.01], [0.02, 0.01], [0.02, 0.01], [0.02, 0.001]] {
+            let cloud = cloud(d);
+            let mut alpha = vec![0.0; m.volumes.len()];
+            let mut pa = vec![0.0; 2];
+            model
+                .compute_on(&cloud.view(), &mesh, &mut SerialHalo, &mut alpha, &mut pa)
+                .unwrap();
+            let mut fresh =
+                DiffusionVoidage::new(0.05, 1.0, 0.2, 1, DiffusionForm::Conservative).unwrap();
+            fresh
+                .compute_on(&cloud.view(), &mesh, &mut SerialHalo, &mut alpha, &mut pa)
+                .unwrap();
+            let differ = model
+                .gamma()
+                .iter()
+                .zip(fresh.gamma())
+                .filter(|(a, b)| a != b)
+                .count();
+            assert_eq!(
+                differ, 0,
+                "{d:?}: cells whose Gamma differs from a fresh model's"
+            );
+            versions.push(model.gamma_origin.version);
+        }
+        let regions = |v: &[u64]| v.windows(2).map(|w| w[1] != w[0]).collect::<Vec<_>>();
+        assert_eq!(regions(&versions), [true, false, true], "{versions:?}");
     }
 }
 

@@ -246,6 +246,8 @@ pub struct DiffusionScratch {
     conductance_processor_gamma: Vec<f64>,
     /// Pseudo-time step that `step_over_volume` was made for, m^2 (0: none).
     step_over_volume_of: f64,
+    /// The one value of `step_over_volume`, when every cell has it (a uniform mesh).
+    uniform_step_over_volume: Option<f64>,
     /// Stability limit of each cell, 0.9 V_c / D_c, m^2.
     cell_limit: Vec<f64>,
     /// Cells whose Gamma changed since `conductance_gamma`, then also their neighbours.
@@ -291,6 +293,12 @@ impl DiffusionScratch {
     #[cfg(test)]
     pub(crate) fn responses_held(&self) -> usize {
         self.responses.held()
+    }
+
+    /// How many calls took the grid's uniform sweep (tests).
+    #[cfg(test)]
+    pub(crate) fn uniform_sweeps(&self) -> u64 {
+        self.grid.uniform_sweeps()
     }
 
     /// A bound on |entry| of the last composed field (`UnitResponses::last_bound`).
@@ -579,6 +587,9 @@ pub(crate) fn plan_diffusion(
         {
             *s = dtau / v;
         }
+        let first = scratch.step_over_volume.first().copied();
+        scratch.uniform_step_over_volume =
+            first.filter(|&s0| scratch.step_over_volume.iter().all(|&s| s == s0));
         scratch.step_over_volume_of = dtau;
     }
 
@@ -853,9 +864,14 @@ pub(crate) fn run_diffusion<const N: usize>(
     // to add (`conservative` keeps the field in the grid's two buffers until the last).
     if let (Some(grid), true) = (grid, processor.is_empty()) {
         let gamma = paper.then_some(gamma);
-        scratch
-            .grid
-            .substeps(grid, gamma, &scratch.step_over_volume, field, steps);
+        scratch.grid.substeps(
+            grid,
+            gamma,
+            &scratch.step_over_volume,
+            scratch.uniform_step_over_volume,
+            field,
+            steps,
+        );
         return steps;
     }
     let (n_cells, n_processor) = (field.len(), processor.len());
@@ -1653,6 +1669,112 @@ mod tests {
                     }
                 }
             }
+        }
+    }
+
+    /// A uniform grid with Gamma = 1 everywhere takes the uniform sweep (ghost walls, one
+    /// conductance): one and four components equal the face sweep to round-off (1e-14 of the
+    /// largest value), conserve the volume and keep the field non-negative, also with two cells
+    /// along an axis (no cell with six faces). A Gamma changed in one cell on the same scratch
+    /// (the conductances updated, not laid anew), a mesh with one cell of another volume, or
+    /// one with a single layer of cells is swept as before, the face sweep's bits.
+    #[test]
+    fn uniform_sweep_equals_the_face_sweep_to_round_off() {
+        use super::super::halo::DiffusionMesh;
+        let mut rng = crate::test_util::SplitMix64::new(29);
+        let mut unequal = BoxMesh::new(6, 5, 4, 0.01);
+        unequal.volumes[7] *= 1.5;
+        let cases = [
+            (BoxMesh::new(11, 9, 8, 0.01), true),
+            (BoxMesh::new(2, 3, 2, 0.01), true),
+            (BoxMesh::new(7, 2, 5, 0.01), true),
+            (unequal, false),
+            (BoxMesh::new(8, 6, 1, 0.01), false),
+        ];
+        for (m, uniform) in cases {
+            let topo = m.topology();
+            let n = m.volumes.len();
+            let mesh = DiffusionMesh::new(&topo, &ProcessorFaces::default()).unwrap();
+            let label = format!("{:?}", m.dims);
+            let ones = vec![1.0; n];
+            let start: Vec<[f64; 4]> = (0..n)
+                .map(|_| [rng.unit(), rng.unit() * 3.0, rng.unit() * 1e-9, 0.5])
+                .collect();
+            let component = |j: usize| start.iter().map(|e| e[j]).collect::<Vec<f64>>();
+            let sweep = |rows, gamma: &[f64], field: &mut Vec<f64>, scratch: &mut _| {
+                diffuse(
+                    &topo,
+                    &ProcessorFaces::default(),
+                    rows,
+                    &mut SerialHalo,
+                    gamma,
+                    None,
+                    DiffusionForm::Conservative,
+                    3e-4,
+                    1,
+                    field,
+                    scratch,
+                )
+                .unwrap()
+            };
+            let mut scratch = DiffusionScratch::new();
+            let mut four = start.clone();
+            let plan = plan_diffusion(
+                &topo,
+                &ProcessorFaces::default(),
+                Some(mesh.adjacency()),
+                &mut SerialHalo,
+                &ones,
+                None,
+                DiffusionForm::Conservative,
+                3e-4,
+                1,
+                &component(0),
+                &mut scratch,
+            )
+            .unwrap();
+            assert!(!plan.local && !plan.composed && plan.steps > 3, "{label}");
+            run_diffusion(
+                &ProcessorFaces::default(),
+                Some(mesh.adjacency()),
+                &mut SerialHalo,
+                &ones,
+                plan,
+                &mut four,
+                &mut scratch,
+            );
+            assert_eq!(scratch.uniform_sweeps() == 1, uniform, "{label}");
+            for j in [0, 1, 2, 3] {
+                let mut faces = component(j);
+                sweep(None, &ones, &mut faces, &mut DiffusionScratch::new());
+                let mut grid = component(j);
+                sweep(Some(mesh.adjacency()), &ones, &mut grid, &mut scratch);
+                let largest = faces.iter().fold(0.0_f64, |a, v| a.max(v.abs()));
+                let (before, after) = (total(&component(j), &m.volumes), total(&grid, &m.volumes));
+                assert!((after - before).abs() <= 1e-13 * before, "{label}, {j}");
+                for (c, (f, g)) in faces.iter().zip(&grid).enumerate() {
+                    let label = format!("{label}, component {j}, cell {c}");
+                    assert!(*g >= 0.0, "{label}");
+                    assert!((four[c][j] - g).abs() <= 1e-14 * largest, "{label}, four");
+                    if uniform {
+                        assert!((f - g).abs() <= 1e-14 * largest, "{label}: {f} vs {g}");
+                    } else {
+                        assert_eq!(f.to_bits(), g.to_bits(), "{label}");
+                    }
+                }
+            }
+            assert_eq!(scratch.uniform_sweeps(), if uniform { 5 } else { 0 });
+            // One cell of Gamma 1e-3, the conductances updated around it: the general sweep.
+            let mut gamma = ones.clone();
+            gamma[n / 2] = 1e-3;
+            let mut updated = component(1);
+            sweep(Some(mesh.adjacency()), &gamma, &mut updated, &mut scratch);
+            let mut faces = component(1);
+            sweep(None, &gamma, &mut faces, &mut DiffusionScratch::new());
+            for (f, u) in faces.iter().zip(&updated) {
+                assert_eq!(f.to_bits(), u.to_bits(), "{label}, Gamma changed");
+            }
+            assert_eq!(scratch.uniform_sweeps(), if uniform { 5 } else { 0 });
         }
     }
 

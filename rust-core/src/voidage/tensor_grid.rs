@@ -20,6 +20,11 @@
 //! bit; a mesh that is not a grid in that order is swept face by face. On a rank of a decomposed
 //! mesh the gathered rates are those of the internal faces; the processor faces' fluxes are
 //! added after them, as the face sweep adds them.
+//!
+//! **The uniform sweep** ([`GridScratch::uniform_substeps`]) is the one exception: on a serial
+//! grid whose faces all have one conductance and whose cells all have one dtau / V_c (equal
+//! cells, Gamma the same everywhere) it takes both as constants and walls the grid with ghost
+//! cells, which equals the face sweep to round-off rather than to the bit.
 
 use super::smoothing::MeshTopology;
 
@@ -144,6 +149,14 @@ pub(crate) struct GridScratch {
     /// anew, so that their padding, which no sweep writes, holds zeros and never the values of
     /// another layout's cells.
     layout: (usize, usize, usize),
+    /// The one conductance of every laid face, when they are all equal (the same Gamma on a
+    /// uniform grid: a dense bed of coarse particles): see [`GridScratch::uniform_substeps`].
+    uniform_conductance: Option<f64>,
+    /// The two buffers of the uniform sweep, (n_x + 2)(n_y + 2)(n_z + 2) cells: the grid with
+    /// a layer of ghost cells on each wall.
+    walled: [Vec<f64>; 2],
+    /// Calls swept by [`GridScratch::uniform_substeps`] (tests).
+    uniform_sweeps: u64,
 }
 
 impl GridScratch {
@@ -169,6 +182,12 @@ impl GridScratch {
                 for &f in changed {
                     let (o, n, k) = faces[f as usize];
                     self.conductance[grid.axis_of(o, n)][pad + o as usize] = k;
+                    // A face of another value ends the uniform sweep until the next full
+                    // layout (which a scene whose Gamma becomes uniform again gets only with a
+                    // new mesh or a full rebuild: a missed shortcut, never a wrong field).
+                    if self.uniform_conductance != Some(k) {
+                        self.uniform_conductance = None;
+                    }
                 }
                 self.conductance_of = Some(key);
                 return;
@@ -181,6 +200,8 @@ impl GridScratch {
         for &(o, n, k) in faces {
             self.conductance[grid.axis_of(o, n)][pad + o as usize] = k;
         }
+        let first = faces.first().map(|&(_, _, k)| k);
+        self.uniform_conductance = first.filter(|&k0| faces.iter().all(|&(_, _, k)| k == k0));
         self.conductance_of = Some(key);
         self.full_layouts += 1;
     }
@@ -189,6 +210,12 @@ impl GridScratch {
     #[cfg(test)]
     pub(crate) fn full_layouts(&self) -> u64 {
         self.full_layouts
+    }
+
+    /// How many calls took the uniform sweep (tests).
+    #[cfg(test)]
+    pub(crate) fn uniform_sweeps(&self) -> u64 {
+        self.uniform_sweeps
     }
 
     /// `steps` explicit sub-steps over the whole grid of a serial mesh: field_c += dtau / V_c
@@ -200,15 +227,29 @@ impl GridScratch {
     /// place, without copying it into the source before every sub-step (14 % of the call on the
     /// dense scene), for a second buffer of the source's size. With `paper` the source is
     /// Gamma a, made from the field anew each sub-step.
+    ///
+    /// `uniform_step_over_volume`: the one dtau / V_c of every cell, when they are all equal;
+    /// with it, a `conservative` sweep whose faces all have one conductance takes
+    /// [`GridScratch::uniform_substeps`] (the same sums to round-off, not to the bit).
     pub(crate) fn substeps<const N: usize>(
         &mut self,
         grid: &TensorGrid,
         gamma: Option<&[f64]>,
         step_over_volume: &[f64],
+        uniform_step_over_volume: Option<f64>,
         field: &mut [[f64; N]],
         steps: usize,
     ) {
         if steps == 0 {
+            return;
+        }
+        if let (None, Some(k), Some(s), true) = (
+            gamma,
+            self.uniform_conductance,
+            uniform_step_over_volume,
+            grid.strides[1] != 0 && grid.strides[2] != 0,
+        ) {
+            self.uniform_substeps(grid, k * s, field, steps);
             return;
         }
         let n = field.len();
@@ -321,6 +362,89 @@ impl GridScratch {
         );
     }
 
+    /// `steps` sub-steps of `conservative` on a three-axis grid whose faces all have one
+    /// conductance k and whose cells all have one dtau / V = s: a_c += k s sum_f (a_other -
+    /// a_c), summed in the face sweep's order with k s taken out of the sum. The six
+    /// conductances and dtau / V_c that the general sweep loads per cell are constants, so a
+    /// sub-step reads seven values and writes one (0.72x the general sweep's time on the
+    /// dense scene, in a stand-alone check); its bits differ from the face sweep's by
+    /// round-off (a few ulp of the largest value).
+    ///
+    /// The walls: the field sits in a grid with one layer of ghost cells on each wall, set to
+    /// the value of the cell they face after every sub-step (`mirror_plane`), so a wall face's
+    /// difference is exactly zero, its flux too, as in the face sweep which has no such face.
+    /// Each z plane is one loop over its cells and the x ghosts between its rows (long loops
+    /// that vectorise; a loop per row of 31 cells did not); those ghosts get values that the
+    /// mirror then overwrites, so no value computed for a ghost outlives its sub-step, and the
+    /// ghosts along the edges are never computed. A cell's new value is a weighted mean of the
+    /// old ones under the stability limit, so nothing grows.
+    fn uniform_substeps<const N: usize>(
+        &mut self,
+        grid: &TensorGrid,
+        ks: f64,
+        field: &mut [[f64; N]],
+        steps: usize,
+    ) {
+        let extents = grid.extents;
+        let [ex, ey, ez] = extents;
+        let (sy, sz) = (ex + 2, (ex + 2) * (ey + 2));
+        let len = N * sz * (ez + 2);
+        for buffer in &mut self.walled {
+            if buffer.len() != len {
+                buffer.clear();
+                buffer.resize(len, 0.0);
+            }
+        }
+        let [current, next] = &mut self.walled;
+        let start = current.as_chunks_mut::<N>().0;
+        for (row, values) in field.chunks_exact(ex).enumerate() {
+            let first = 1 + sy * (row % ey + 1) + sz * (row / ey + 1);
+            start[first..first + ex].copy_from_slice(values);
+        }
+        for z in 1..=ez {
+            mirror_plane(start, z, extents);
+        }
+        mirror_ends(start, extents);
+        // From cell (1, 1, z) to (n_x, n_y, z) of the walled grid: n_y rows and the x ghosts
+        // between them.
+        let span = ex + sy * (ey - 1);
+        for _ in 0..steps {
+            let (source, out) = (current.as_chunks::<N>().0, next.as_chunks_mut::<N>().0);
+            for z in 1..=ez {
+                let first = 1 + sy + sz * z;
+                let at = |offset: usize| &source[offset..offset + span];
+                let (lower_z, lower_y) = (at(first - sz), at(first - sy));
+                let (upper_y, upper_z) = (at(first + sy), at(first + sz));
+                let along_x = &source[first - 1..first + span + 1];
+                let plane = &mut out[first..first + span];
+                for (c, a) in plane.iter_mut().enumerate() {
+                    let own = along_x[c + 1];
+                    for j in 0..N {
+                        let o = own[j];
+                        let sum = (lower_z[c][j] - o)
+                            + (lower_y[c][j] - o)
+                            + (along_x[c][j] - o)
+                            + (along_x[c + 2][j] - o)
+                            + (upper_y[c][j] - o)
+                            + (upper_z[c][j] - o);
+                        a[j] = o + ks * sum;
+                    }
+                }
+                // While the plane is in the L1 cache (a pass over all ghosts after the
+                // sub-step took 8 % of the call).
+                mirror_plane(out, z, extents);
+            }
+            mirror_ends(out, extents);
+            std::mem::swap(current, next);
+        }
+        let end = current.as_chunks::<N>().0;
+        for (row, values) in field.chunks_exact_mut(ex).enumerate() {
+            let first = 1 + sy * (row % ey + 1) + sz * (row / ey + 1);
+            values.copy_from_slice(&end[first..first + ex]);
+        }
+        self.uniform_sweeps += 1;
+    }
+
     /// The field in `source` and `next` sized alike, for the sweeps that keep the field in
     /// the two buffers (`conservative`).
     fn start_two_buffers<const N: usize>(&mut self, grid: &TensorGrid, field: &[[f64; N]]) {
@@ -360,6 +484,29 @@ impl GridScratch {
             None => inner.copy_from_slice(field),
         }
     }
+}
+
+/// Sets the ghost cells of plane `z` of a walled grid (`extents` cells inside a layer of
+/// ghosts, x fastest) to the values of the cells they face: the x ghosts of every row, then the
+/// two y ghost rows. The ghosts along the grid's edges are read by no cell and left as they are.
+fn mirror_plane<const N: usize>(walled: &mut [[f64; N]], z: usize, [ex, ey, _]: [usize; 3]) {
+    let (sy, sz) = (ex + 2, (ex + 2) * (ey + 2));
+    let plane = sz * z;
+    for y in 1..=ey {
+        let row = plane + sy * y;
+        walled[row] = walled[row + 1];
+        walled[row + ex + 1] = walled[row + ex];
+    }
+    let (low, high) = (plane + sy + 1, plane + sy * ey + 1);
+    walled.copy_within(low..low + ex, low - sy);
+    walled.copy_within(high..high + ex, high + sy);
+}
+
+/// The two z ghost planes of a walled grid, once its planes' own ghosts are set.
+fn mirror_ends<const N: usize>(walled: &mut [[f64; N]], [ex, ey, ez]: [usize; 3]) {
+    let sz = (ex + 2) * (ey + 2);
+    walled.copy_within(sz..2 * sz, 0);
+    walled.copy_within(sz * ez..sz * (ez + 1), sz * (ez + 1));
 }
 
 /// Hands each cell's s_c and rate sum_f k_f (s_other - s_c) to `sink`, in cell order, from the
@@ -467,6 +614,7 @@ mod tests {
                     &grid,
                     None,
                     &step_over_volume,
+                    None,
                     field.as_chunks_mut::<4>().0,
                     3,
                 ),
@@ -474,6 +622,7 @@ mod tests {
                     &grid,
                     None,
                     &step_over_volume,
+                    None,
                     field.as_chunks_mut::<1>().0,
                     3,
                 ),
