@@ -760,6 +760,8 @@ fn diffusion(c: &mut Criterion, meta: &mut Meta) {
 /// takes the uniform sweep (one conductance, ghost walls; round-off apart). `grid_general`
 /// times the general grid loop on the same scene: one cell's volume is 1e-12 larger, so the
 /// cells' dtau / V differ and the uniform sweep does not apply (the same operator to 1e-12).
+/// `grid_conservative_exchange` and `grid_general_exchange` time smoothExchange (Ksl and Ksl
+/// Us, four components) after the voidage call of the case before them.
 fn grid_sweep(c: &mut Criterion) {
     use coupling_core::voidage::{DiffusionMesh, ProcessorFaces, SerialHalo};
     let mesh = BoxMesh::cubic([31, 31, 31], H);
@@ -815,6 +817,25 @@ fn grid_sweep(c: &mut Criterion) {
                 )
             });
         });
+        // smoothExchange on the same scene: Ksl and Ksl Us (four components) through the
+        // voidage's sub-steps, after the voidage call that sets them up (the fields are
+        // smoothed again each iteration: the same work).
+        if form == DiffusionForm::Conservative && id != "faces_conservative" {
+            let n = mesh.n_cells();
+            let mut ksl: Vec<f64> = (0..n)
+                .map(|c| if c % 3 == 0 { 50.0 } else { 0.0 })
+                .collect();
+            let mut us = vec![[0.0, 0.0, 0.1]; n];
+            g.bench_function(BenchmarkId::from_parameter(format!("{id}_exchange")), |b| {
+                b.iter(|| {
+                    black_box(
+                        model
+                            .smooth_exchange_on(&dmesh, &mut SerialHalo, &mut ksl, &mut us)
+                            .unwrap(),
+                    )
+                });
+            });
+        }
     }
     g.finish();
 }

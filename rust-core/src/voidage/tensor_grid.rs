@@ -366,9 +366,11 @@ impl GridScratch {
     /// conductance k and whose cells all have one dtau / V = s: a_c += k s sum_f (a_other -
     /// a_c), summed in the face sweep's order with k s taken out of the sum. The six
     /// conductances and dtau / V_c that the general sweep loads per cell are constants, so a
-    /// sub-step reads seven values and writes one (0.72x the general sweep's time on the
-    /// dense scene, in a stand-alone check); its bits differ from the face sweep's by
-    /// round-off (a few ulp of the largest value).
+    /// sub-step reads seven values and writes one (0.78-0.80x the time of the voidage call on
+    /// the dense scene, 0.48-0.55x with the four components of smoothExchange); its bits
+    /// differ from the face sweep's by round-off (a few ulp of the largest value). Two
+    /// sub-steps per pass over the planes (each plane read twice while in the cache) were
+    /// measured and dropped: 0.97-1.02x, also with four components (1.2 MB a buffer).
     ///
     /// The walls: the field sits in a grid with one layer of ghost cells on each wall, set to
     /// the value of the cell they face after every sub-step (`mirror_plane`), so a wall face's
