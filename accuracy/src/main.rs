@@ -322,16 +322,20 @@ impl Runner {
     }
 
     /// One coupling-step call; returns (max solid fraction before bounding, clipped volume).
+    /// One call of the model. `view` and `dmesh` are made once per mesh, as the solver's own
+    /// mesh is: neither model's time includes the checks of the mesh.
+    #[allow(clippy::too_many_arguments)]
     fn run(
         &mut self,
         mesh: &BoxMesh,
+        view: &MeshView,
         dmesh: &coupling_core::voidage::DiffusionMesh,
         particles: &ParticleView,
         alpha: &mut [f64],
         pa: &mut [f64],
     ) -> Result<(f64, f64)> {
         let rep = if let Some(m) = &self.centre {
-            m.compute(particles, &MeshView::new(&[], &mesh.volumes)?, alpha, pa)?
+            m.compute(particles, view, alpha, pa)?
         } else if let Some(m) = &self.divided {
             // Locating the points is part of the model's cost (here: the box formula).
             self.satellite_cells
@@ -359,18 +363,45 @@ impl Runner {
     }
 }
 
+/// Best time of `reps` calls of each model on `case`, s, the models called in turn so that
+/// all see the same spells of the host (after one call each to warm up).
+fn interleaved_times(case: &Case, models: &[Model], reps: usize) -> Result<Vec<f64>> {
+    let mesh = &case.mesh;
+    let dmesh = mesh.diffusion_mesh()?;
+    let view = MeshView::new(&[], &mesh.volumes)?;
+    let particles = case.view()?;
+    let mut runners = models
+        .iter()
+        .map(|&m| Runner::new(m))
+        .collect::<Result<Vec<_>>>()?;
+    let mut alpha = vec![0.0; mesh.n_cells()];
+    let mut pa = vec![0.0; particles.len()];
+    let mut times = vec![f64::INFINITY; models.len()];
+    for rep in 0..=reps {
+        for (runner, time) in runners.iter_mut().zip(&mut times) {
+            let t = Instant::now();
+            runner.run(mesh, &view, &dmesh, &particles, &mut alpha, &mut pa)?;
+            if rep > 0 {
+                *time = time.min(t.elapsed().as_secs_f64());
+            }
+        }
+    }
+    Ok(times)
+}
+
 fn evaluate(case: &Case, model: Model, reps: usize) -> Result<Row> {
     let mesh = &case.mesh;
     let dmesh = mesh.diffusion_mesh()?;
+    let view = MeshView::new(&[], &mesh.volumes)?;
     let particles = case.view()?;
     let mut runner = Runner::new(model)?;
     let mut alpha = vec![0.0; mesh.n_cells()];
     let mut pa = vec![0.0; particles.len()];
-    let (max_solid, clipped) = runner.run(mesh, &dmesh, &particles, &mut alpha, &mut pa)?;
+    let (max_solid, clipped) = runner.run(mesh, &view, &dmesh, &particles, &mut alpha, &mut pa)?;
     let mut times = Vec::with_capacity(reps);
     for _ in 0..reps {
         let t = Instant::now();
-        runner.run(mesh, &dmesh, &particles, &mut alpha, &mut pa)?;
+        runner.run(mesh, &view, &dmesh, &particles, &mut alpha, &mut pa)?;
         times.push(t.elapsed().as_secs_f64());
     }
     let time = best(&times);
@@ -638,11 +669,15 @@ fn run(s: &Settings) -> std::result::Result<(), Box<dyn std::error::Error>> {
         (0.1, vec![Model::Centre, Model::default_diffusion()]),
     ] {
         let case = timing_case(ratio, s.seed + 99);
-        for m in models {
-            let mut r = evaluate(&case, m, reps)?;
+        let times = interleaved_times(&case, &models, reps)?;
+        for (m, time) in models.into_iter().zip(times) {
+            let mut r = evaluate(&case, m, 0)?;
             r.rms_exact = f64::NAN;
             r.rms_filtered = f64::NAN;
             r.rms_nominal = f64::NAN;
+            r.time_us = time * 1e6;
+            r.ns_per_particle = time * 1e9 / r.particles as f64;
+            r.ns_per_cell = time * 1e9 / r.cells as f64;
             timing.push(r);
         }
     }
@@ -886,8 +921,9 @@ fn report(
          the largest cell solid fraction before bounding (alphaMin 0.01 here). *Conservation* is \
          |sum of cell solid volume + clipped volume - particle volume| / particle volume. Wall \
          time is the best of repeated calls of the Rust model alone (one core; for `divided` \
-         including the location of the 29 points by the box formula); the OpenFOAM stage adds \
-         the slice hand-over.\n\n",
+         including the location of the 29 points by the box formula; the mesh checked once, \
+         not per call, for every model; in the cost section the models are called in turn); \
+         the OpenFOAM stage adds the slice hand-over.\n\n",
     );
 
     // Checks of the issue.
