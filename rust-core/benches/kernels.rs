@@ -755,11 +755,11 @@ fn diffusion(c: &mut Criterion, meta: &mut Meta) {
 /// same mesh (two faces swapped, so that its face order is not the grid's): the accuracy
 /// benchmark's dense scene, 31^3 cells, 5000 particles of d / h = 2 (all coarse), `paper` and
 /// `conservative` (ids `grid`, `faces` and `grid_conservative`, `faces_conservative`), b = 1.5
-/// (15 sub-steps), on the solver's own mesh (`compute_on`). The grid and face sweeps give the
-/// same bits, except `grid_conservative`: Gamma is 1 in every cell of the uniform box, so it
-/// takes the uniform sweep (one conductance, ghost walls; round-off apart). `grid_general`
-/// times the general grid loop on the same scene: one cell's volume is 1e-12 larger, so the
-/// cells' dtau / V differ and the uniform sweep does not apply (the same operator to 1e-12).
+/// (15 sub-steps), on the solver's own mesh (`compute_on`). Gamma is 1 in every cell of the
+/// uniform box, so both grid cases take the uniform sweep (one conductance, ghost walls: the
+/// face sweep's result to round-off, not to the bit). `grid_general` times the general grid
+/// loop on the same scene: one cell's volume is 1e-12 larger, so the cells' dtau / V differ
+/// and the uniform sweep does not apply (the same operator to 1e-12).
 /// `grid_conservative_exchange` and `grid_general_exchange` time smoothExchange (Ksl and Ksl
 /// Us, four components) after the voidage call of the case before them.
 fn grid_sweep(c: &mut Criterion) {

@@ -1446,15 +1446,15 @@ mod tests {
                     .compute_on(&cloud.view(), &mesh, &mut SerialHalo, &mut alpha2, &mut pa2)
                     .unwrap();
                 // The dense cloud's Gamma is 1 in every cell of this uniform box, so its
-                // `conservative` sweep on the owned mesh is the uniform one, whose sums differ
-                // from the face sweep's by round-off; every other case is the same bits
-                // (`perClass` diffuses each of these diameters on its own, with a Gamma that
-                // is not 1 everywhere).
+                // `conservative` and `paper` sweeps on the owned mesh are the uniform one,
+                // whose sums differ from the face sweep's by round-off; every other case is
+                // the same bits (`perClass` diffuses each of these diameters on its own, with
+                // a Gamma that is not 1 everywhere).
                 let label = format!("{form:?} with {n_coarse} coarse");
                 let uniform = b.scratch.uniform_sweeps() > 0;
                 assert_eq!(
                     uniform,
-                    n_coarse == 200 && form == DiffusionForm::Conservative,
+                    n_coarse == 200 && form != DiffusionForm::PerClass,
                     "{label}"
                 );
                 if uniform {
@@ -1481,7 +1481,7 @@ mod tests {
                 // `perClass` smooths the exchange fields with `conservative` over the union of
                 // the classes' regions, here every cell: the uniform sweep too.
                 let uniform = b.scratch.uniform_sweeps() > before;
-                assert_eq!(uniform, n_coarse == 200 && form != DiffusionForm::Paper);
+                assert_eq!(uniform, n_coarse == 200);
                 if uniform {
                     assert_close(&k1, &k2, 1e-14, &label);
                     let flat = |u: &[[f64; 3]]| u.iter().flatten().copied().collect::<Vec<_>>();

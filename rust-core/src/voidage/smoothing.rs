@@ -1673,7 +1673,8 @@ mod tests {
     }
 
     /// A uniform grid with Gamma = 1 everywhere takes the uniform sweep (ghost walls, one
-    /// conductance): one and four components equal the face sweep to round-off (1e-14 of the
+    /// conductance), with `conservative` and `paper`: one and four components equal the face
+    /// sweep to round-off (1e-14 of the
     /// largest value), conserve the volume and keep the field non-negative, also with two cells
     /// along an axis (no cell with six faces). A Gamma changed in one cell on the same scratch
     /// (the conductances updated, not laid anew), a mesh with one cell of another volume, or
@@ -1691,11 +1692,15 @@ mod tests {
             (unequal, false),
             (BoxMesh::new(8, 6, 1, 0.01), false),
         ];
-        for (m, uniform) in cases {
+        for (form, (m, uniform)) in [DiffusionForm::Conservative, DiffusionForm::Paper]
+            .into_iter()
+            .flat_map(|form| cases.iter().map(move |case| (form, case)))
+        {
+            let uniform = *uniform;
             let topo = m.topology();
             let n = m.volumes.len();
             let mesh = DiffusionMesh::new(&topo, &ProcessorFaces::default()).unwrap();
-            let label = format!("{:?}", m.dims);
+            let label = format!("{:?} {form:?}", m.dims);
             let ones = vec![1.0; n];
             let start: Vec<[f64; 4]> = (0..n)
                 .map(|_| [rng.unit(), rng.unit() * 3.0, rng.unit() * 1e-9, 0.5])
@@ -1709,7 +1714,7 @@ mod tests {
                     &mut SerialHalo,
                     gamma,
                     None,
-                    DiffusionForm::Conservative,
+                    form,
                     3e-4,
                     1,
                     field,
@@ -1726,7 +1731,7 @@ mod tests {
                 &mut SerialHalo,
                 &ones,
                 None,
-                DiffusionForm::Conservative,
+                form,
                 3e-4,
                 1,
                 &component(0),

@@ -23,8 +23,9 @@
 //!
 //! **The uniform sweep** ([`GridScratch::uniform_substeps`]) is the one exception: on a serial
 //! grid whose faces all have one conductance and whose cells all have one dtau / V_c (equal
-//! cells, Gamma the same everywhere) it takes both as constants and walls the grid with ghost
-//! cells, which equals the face sweep to round-off rather than to the bit.
+//! cells, Gamma the same everywhere; with `paper`, whose conductances are the mesh's, Gamma
+//! must also be the same in every cell) it takes both as constants and walls the grid with
+//! ghost cells, which equals the face sweep to round-off rather than to the bit.
 
 use super::smoothing::MeshTopology;
 
@@ -229,8 +230,9 @@ impl GridScratch {
     /// Gamma a, made from the field anew each sub-step.
     ///
     /// `uniform_step_over_volume`: the one dtau / V_c of every cell, when they are all equal;
-    /// with it, a `conservative` sweep whose faces all have one conductance takes
-    /// [`GridScratch::uniform_substeps`] (the same sums to round-off, not to the bit).
+    /// with it, a sweep whose faces all have one conductance takes
+    /// [`GridScratch::uniform_substeps`] (the same sums to round-off, not to the bit) with
+    /// `conservative`, and with `paper` when Gamma is the same in every cell.
     pub(crate) fn substeps<const N: usize>(
         &mut self,
         grid: &TensorGrid,
@@ -243,13 +245,22 @@ impl GridScratch {
         if steps == 0 {
             return;
         }
-        if let (None, Some(k), Some(s), true) = (
-            gamma,
+        // With `paper` the flux is k (Gamma_N a_N - Gamma_P a_P): k Gamma (a_N - a_P) where
+        // Gamma is the same in every cell (one pass to tell, against fifteen sub-steps).
+        let same_gamma = match gamma {
+            None => Some(1.0),
+            Some(gamma) => gamma
+                .first()
+                .copied()
+                .filter(|&g0| gamma.iter().all(|&g| g == g0)),
+        };
+        if let (Some(g), Some(k), Some(s), true) = (
+            same_gamma,
             self.uniform_conductance,
             uniform_step_over_volume,
             grid.strides[1] != 0 && grid.strides[2] != 0,
         ) {
-            self.uniform_substeps(grid, k * s, field, steps);
+            self.uniform_substeps(grid, k * s * g, field, steps);
             return;
         }
         let n = field.len();
@@ -362,9 +373,10 @@ impl GridScratch {
         );
     }
 
-    /// `steps` sub-steps of `conservative` on a three-axis grid whose faces all have one
-    /// conductance k and whose cells all have one dtau / V = s: a_c += k s sum_f (a_other -
-    /// a_c), summed in the face sweep's order with k s taken out of the sum. The six
+    /// `steps` sub-steps of `conservative` (or of `paper` with one Gamma everywhere, taken into
+    /// `ks`) on a three-axis grid whose faces all have one conductance k and whose cells all
+    /// have one dtau / V = s: a_c += k s sum_f (a_other - a_c), summed in the face sweep's
+    /// order with k s taken out of the sum. The six
     /// conductances and dtau / V_c that the general sweep loads per cell are constants, so a
     /// sub-step reads seven values and writes one (0.78-0.80x the time of the voidage call on
     /// the dense scene, 0.48-0.55x with the four components of smoothExchange); its bits
