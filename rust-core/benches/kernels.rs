@@ -761,7 +761,9 @@ fn diffusion(c: &mut Criterion, meta: &mut Meta) {
 /// loop on the same scene: one cell's volume is 1e-12 larger, so the cells' dtau / V differ
 /// and the uniform sweep does not apply (the same operator to 1e-12).
 /// `grid_conservative_exchange` and `grid_general_exchange` time smoothExchange (Ksl and Ksl
-/// Us, four components) after the voidage call of the case before them.
+/// Us, four components) after the voidage call of the case before them; `grid_conservative_rank`
+/// and `grid_general_rank` the voidage call on the scene as one rank of a decomposed box (961
+/// processor faces on the x = 31 plane, fixed values on their other side).
 fn grid_sweep(c: &mut Criterion) {
     use coupling_core::voidage::{DiffusionMesh, ProcessorFaces, SerialHalo};
     let mesh = BoxMesh::cubic([31, 31, 31], H);
@@ -817,6 +819,30 @@ fn grid_sweep(c: &mut Criterion) {
                 )
             });
         });
+        // The same scene as one rank of a decomposed box: processor faces on the x = 31 plane
+        // (961, every cell of the last layer), the other side's values fixed (one rank, no MPI).
+        if form == DiffusionForm::Conservative && id.starts_with("grid") {
+            let cells: Vec<i32> = (0..mesh.n_cells())
+                .filter(|&c| c % 31 == 30)
+                .map(|c| c as i32)
+                .collect();
+            let coefficient = vec![H; cells.len()];
+            let processor = ProcessorFaces {
+                cells: &cells,
+                coefficient: &coefficient,
+            };
+            let rank = DiffusionMesh::new(&topology, &processor).unwrap();
+            let mut model = DiffusionVoidage::new(0.01, 1.5, 0.2, 1, form).unwrap();
+            g.bench_function(BenchmarkId::from_parameter(format!("{id}_rank")), |b| {
+                b.iter(|| {
+                    black_box(
+                        model
+                            .compute_on(&p, &rank, &mut FixedRemote, &mut alpha, &mut pa)
+                            .unwrap(),
+                    )
+                });
+            });
+        }
         // smoothExchange on the same scene: Ksl and Ksl Us (four components) through the
         // voidage's sub-steps, after the voidage call that sets them up (the fields are
         // smoothed again each iteration: the same work).
@@ -838,6 +864,23 @@ fn grid_sweep(c: &mut Criterion) {
         }
     }
     g.finish();
+}
+
+/// A one-rank stand-in for the other side of processor faces: fixed remote values, the rank's
+/// own reductions.
+struct FixedRemote;
+
+impl coupling_core::voidage::Halo for FixedRemote {
+    fn exchange(&mut self, _local: &[f64], remote: &mut [f64]) {
+        remote.fill(0.3);
+    }
+    fn reduce_max(&mut self, x: f64) -> f64 {
+        x
+    }
+    fn reduce_min(&mut self, x: f64) -> f64 {
+        x
+    }
+    fn reduce_max_in_place(&mut self, _values: &mut [f64]) {}
 }
 
 /// A moving scene on a grid: Gamma's regions change at their edges from one call to the next,

@@ -883,6 +883,7 @@ pub(crate) fn run_diffusion<const N: usize>(
         rate,
         faces,
         step_over_volume,
+        uniform_step_over_volume,
         weighted,
         processor_conductance,
         processor_local,
@@ -949,6 +950,8 @@ pub(crate) fn run_diffusion<const N: usize>(
         grid_scratch.substeps_with_processor_faces(
             grid,
             step_over_volume,
+            *uniform_step_over_volume,
+            processor.cells,
             field,
             rate,
             steps,
@@ -1570,21 +1573,7 @@ mod tests {
         ] {
             let topo = m.topology();
             let n = m.volumes.len();
-            let [nx, _, nz] = m.dims;
-            // Processor faces on the +x side, then, where there is a third axis, on the -z
-            // side (the cells of the edge between them have one on each); FixedHalo's remote
-            // values repeat every 5 faces, so the count is a multiple of 5 (then each
-            // component sees the same values alone as in a block of four).
-            let mut processor_cells: Vec<i32> = (0..n)
-                .filter(|&c| c % nx == nx - 1)
-                .chain((0..n).filter(|&c| nz > 1 && c < n / nz))
-                .map(|c| c as i32)
-                .collect();
-            processor_cells.truncate(processor_cells.len() / 5 * 5);
-            let processor_coefficient: Vec<f64> = processor_cells
-                .iter()
-                .map(|_| rng.range(0.005, 0.02))
-                .collect();
+            let (processor_cells, processor_coefficient) = x_and_z_processor_faces(&m, &mut rng);
             let decomposed = ProcessorFaces {
                 cells: &processor_cells,
                 coefficient: &processor_coefficient,
@@ -1670,6 +1659,25 @@ mod tests {
                 }
             }
         }
+    }
+
+    /// Processor faces on the +x side of a box, then, where there is a third axis, on the -z
+    /// side (the cells of the edge between them have one on each), with random coefficients;
+    /// FixedHalo's remote values repeat every 5 faces, so the count is a multiple of 5 (then
+    /// each component sees the same values alone as in a block of four).
+    fn x_and_z_processor_faces(
+        m: &BoxMesh,
+        rng: &mut crate::test_util::SplitMix64,
+    ) -> (Vec<i32>, Vec<f64>) {
+        let (n, nx, nz) = (m.volumes.len(), m.dims[0], m.dims[2]);
+        let mut cells: Vec<i32> = (0..n)
+            .filter(|&c| c % nx == nx - 1)
+            .chain((0..n).filter(|&c| nz > 1 && c < n / nz))
+            .map(|c| c as i32)
+            .collect();
+        cells.truncate(cells.len() / 5 * 5);
+        let coefficient = cells.iter().map(|_| rng.range(0.005, 0.02)).collect();
+        (cells, coefficient)
     }
 
     /// A uniform grid with Gamma = 1 everywhere takes the uniform sweep (ghost walls, one
@@ -1780,6 +1788,83 @@ mod tests {
                 assert_eq!(f.to_bits(), u.to_bits(), "{label}, Gamma changed");
             }
             assert_eq!(scratch.uniform_sweeps(), if uniform { 5 } else { 0 });
+        }
+    }
+
+    /// A rank of a decomposed uniform box with Gamma = 1 everywhere takes the uniform sweep
+    /// too: the processor faces (on the +x side and the -z side, so that the cells of the edge
+    /// between them have two) add their fluxes after the internal sums, and the field, one and
+    /// four components, equals the face sweep with the same processor faces to round-off. A
+    /// ghost the processor cells face left stale makes it fail.
+    #[test]
+    fn uniform_sweep_with_processor_faces_equals_the_face_sweep() {
+        use super::super::halo::DiffusionMesh;
+        let mut rng = crate::test_util::SplitMix64::new(37);
+        let m = BoxMesh::new(9, 7, 6, 0.01);
+        let (topo, n) = (m.topology(), m.volumes.len());
+        let (processor_cells, processor_coefficient) = x_and_z_processor_faces(&m, &mut rng);
+        let processor = ProcessorFaces {
+            cells: &processor_cells,
+            coefficient: &processor_coefficient,
+        };
+        let mesh = DiffusionMesh::new(&topo, &processor).unwrap();
+        let ones = vec![1.0; n];
+        let start: Vec<[f64; 4]> = (0..n)
+            .map(|_| [rng.unit(), rng.unit() * 2.0, 0.5, rng.range(-1.0, 1.0)])
+            .collect();
+        let support: Vec<f64> = start.iter().map(|e| e[0] + 1.0).collect();
+        let mut scratch = DiffusionScratch::new();
+        let plan = plan_diffusion(
+            &topo,
+            &processor,
+            Some(mesh.adjacency()),
+            &mut FixedHalo,
+            &ones,
+            None,
+            DiffusionForm::Conservative,
+            3e-4,
+            1,
+            &support,
+            &mut scratch,
+        )
+        .unwrap();
+        assert!(!plan.local && !plan.composed && plan.steps > 3);
+        let mut four = start.clone();
+        run_diffusion(
+            &processor,
+            Some(mesh.adjacency()),
+            &mut FixedHalo,
+            &ones,
+            plan,
+            &mut four,
+            &mut scratch,
+        );
+        assert_eq!(scratch.uniform_sweeps(), 1);
+        assert!(scratch.rate.iter().all(|&r| r == 0.0));
+        for j in [0, 1, 2, 3] {
+            let mut faces: Vec<f64> = start.iter().map(|e| e[j]).collect();
+            diffuse(
+                &topo,
+                &processor,
+                None,
+                &mut FixedHalo,
+                &ones,
+                None,
+                DiffusionForm::Conservative,
+                3e-4,
+                1,
+                &mut faces,
+                &mut DiffusionScratch::new(),
+            )
+            .unwrap();
+            let largest = faces.iter().fold(0.0_f64, |a, v| a.max(v.abs()));
+            for (c, (f, g)) in faces.iter().zip(&four).enumerate() {
+                assert!(
+                    (f - g[j]).abs() <= 1e-14 * largest,
+                    "component {j}, cell {c}: {f} vs {}",
+                    g[j]
+                );
+            }
         }
     }
 

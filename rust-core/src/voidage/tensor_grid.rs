@@ -158,6 +158,10 @@ pub(crate) struct GridScratch {
     walled: [Vec<f64>; 2],
     /// Calls swept by [`GridScratch::uniform_substeps`] (tests).
     uniform_sweeps: u64,
+    /// Cell-order values of the processor cells for the uniform sweep of a decomposed rank.
+    processor_view: Vec<f64>,
+    /// Per processor cell: its index, its place in the walled grid and the ghosts it faces.
+    processor_walled: Vec<(usize, usize, [usize; 4])>,
 }
 
 impl GridScratch {
@@ -313,16 +317,41 @@ impl GridScratch {
     /// sub-step), and writes a_c + rate_c dtau / V_c into the other buffer, leaving the rates at
     /// zero. The field stays in the two buffers until the last sub-step, as in
     /// [`GridScratch::substeps`]: the face sweep's bits without a copy per sub-step.
+    ///
+    /// With one conductance on every internal face and one dtau / V_c in every cell
+    /// (`uniform_step_over_volume`), [`GridScratch::uniform_substeps_with_processor_faces`]
+    /// instead (round-off apart).
+    #[allow(clippy::too_many_arguments)]
     pub(crate) fn substeps_with_processor_faces<const N: usize>(
         &mut self,
         grid: &TensorGrid,
         step_over_volume: &[f64],
+        uniform_step_over_volume: Option<f64>,
+        processor_cells: &[i32],
         field: &mut [[f64; N]],
         rate: &mut [[f64; N]],
         steps: usize,
         mut processor_faces: impl FnMut(&[[f64; N]], &mut [[f64; N]]),
     ) {
         if steps == 0 {
+            return;
+        }
+        if let (Some(k), Some(s), true) = (
+            self.uniform_conductance,
+            uniform_step_over_volume,
+            grid.strides[1] != 0 && grid.strides[2] != 0,
+        ) {
+            let rate = &mut rate[..field.len()];
+            self.uniform_substeps_with_processor_faces(
+                grid,
+                k * s,
+                s,
+                processor_cells,
+                field,
+                rate,
+                steps,
+                processor_faces,
+            );
             return;
         }
         let n = field.len();
@@ -400,6 +429,96 @@ impl GridScratch {
         steps: usize,
     ) {
         let extents = grid.extents;
+        self.walled_in(extents, field);
+        let [current, next] = &mut self.walled;
+        for _ in 0..steps {
+            let out = next.as_chunks_mut::<N>().0;
+            uniform_sub_step(current.as_chunks::<N>().0, out, extents, ks);
+            mirror_ends(out, extents);
+            std::mem::swap(current, next);
+        }
+        self.walled_out(extents, field);
+    }
+
+    /// [`GridScratch::uniform_substeps`] on a rank of a decomposed mesh whose internal faces all
+    /// have one conductance and whose cells all have one dtau / V = `step_over_volume`
+    /// (`conservative`). Each sub-step hands `processor_faces` the current values of the
+    /// `processor_cells` (in a cell-order buffer whose other entries are stale: it reads only
+    /// those) to add the processor faces' fluxes to `rate`, as in
+    /// [`GridScratch::substeps_with_processor_faces`]; the walls of the walled grid stand for
+    /// the processor faces in the internal sums, and each processor cell then gets
+    /// rate_c dtau / V, its rate set back to zero and the ghosts it faces set to its new value.
+    #[allow(clippy::too_many_arguments)]
+    fn uniform_substeps_with_processor_faces<const N: usize>(
+        &mut self,
+        grid: &TensorGrid,
+        ks: f64,
+        step_over_volume: f64,
+        processor_cells: &[i32],
+        field: &mut [[f64; N]],
+        rate: &mut [[f64; N]],
+        steps: usize,
+        mut processor_faces: impl FnMut(&[[f64; N]], &mut [[f64; N]]),
+    ) {
+        let extents = grid.extents;
+        let [ex, ey, _] = extents;
+        let sy = ex + 2;
+        // Each processor cell's place in the walled grid and the x and y ghosts it faces (the
+        // z ghost planes are mirrored whole): worked out once per call, not per sub-step.
+        self.processor_walled.clear();
+        self.processor_walled
+            .extend(processor_cells.iter().map(|&c| {
+                let c = c as usize;
+                let (i, j, k) = (c % ex, (c / ex) % ey, c / (ex * ey));
+                let w = i + 1 + sy * (j + 1 + (ey + 2) * (k + 1));
+                let mut ghosts = [w; 4];
+                for (g, (wall, ghost)) in ghosts.iter_mut().zip([
+                    (i == 0, w - 1),
+                    (i + 1 == ex, w + 1),
+                    (j == 0, w - sy),
+                    (j + 1 == ey, w + sy),
+                ]) {
+                    if wall {
+                        *g = ghost;
+                    }
+                }
+                (c, w, ghosts)
+            }));
+        self.walled_in(extents, field);
+        grow(&mut self.processor_view, N * field.len());
+        let view = self.processor_view[..N * field.len()]
+            .as_chunks_mut::<N>()
+            .0;
+        let [current, next] = &mut self.walled;
+        for _ in 0..steps {
+            let source = current.as_chunks::<N>().0;
+            for &(c, w, _) in &self.processor_walled {
+                view[c] = source[w];
+            }
+            processor_faces(view, rate);
+            let out = next.as_chunks_mut::<N>().0;
+            uniform_sub_step(source, out, extents, ks);
+            for &(c, w, ghosts) in &self.processor_walled {
+                let (a, r) = (&mut out[w], &mut rate[c]);
+                for k in 0..N {
+                    a[k] += r[k] * step_over_volume;
+                    r[k] = 0.0;
+                }
+                // A ghost the cell does not face is the cell itself (a write of its own value).
+                let value = out[w];
+                for g in ghosts {
+                    out[g] = value;
+                }
+            }
+            mirror_ends(out, extents);
+            std::mem::swap(current, next);
+        }
+        self.walled_out(extents, field);
+    }
+
+    /// Sizes the two walled buffers for `extents` and `N` components and lays `field` into the
+    /// first with its ghosts set.
+    fn walled_in<const N: usize>(&mut self, extents: [usize; 3], field: &[[f64; N]]) {
         let [ex, ey, ez] = extents;
         let (sy, sz) = (ex + 2, (ex + 2) * (ey + 2));
         let len = N * sz * (ez + 2);
@@ -409,8 +528,7 @@ impl GridScratch {
                 buffer.resize(len, 0.0);
             }
         }
-        let [current, next] = &mut self.walled;
-        let start = current.as_chunks_mut::<N>().0;
+        let start = self.walled[0].as_chunks_mut::<N>().0;
         for (row, values) in field.chunks_exact(ex).enumerate() {
             let first = 1 + sy * (row % ey + 1) + sz * (row / ey + 1);
             start[first..first + ex].copy_from_slice(values);
@@ -419,39 +537,12 @@ impl GridScratch {
             mirror_plane(start, z, extents);
         }
         mirror_ends(start, extents);
-        // From cell (1, 1, z) to (n_x, n_y, z) of the walled grid: n_y rows and the x ghosts
-        // between them.
-        let span = ex + sy * (ey - 1);
-        for _ in 0..steps {
-            let (source, out) = (current.as_chunks::<N>().0, next.as_chunks_mut::<N>().0);
-            for z in 1..=ez {
-                let first = 1 + sy + sz * z;
-                let at = |offset: usize| &source[offset..offset + span];
-                let (lower_z, lower_y) = (at(first - sz), at(first - sy));
-                let (upper_y, upper_z) = (at(first + sy), at(first + sz));
-                let along_x = &source[first - 1..first + span + 1];
-                let plane = &mut out[first..first + span];
-                for (c, a) in plane.iter_mut().enumerate() {
-                    let own = along_x[c + 1];
-                    for j in 0..N {
-                        let o = own[j];
-                        let sum = (lower_z[c][j] - o)
-                            + (lower_y[c][j] - o)
-                            + (along_x[c][j] - o)
-                            + (along_x[c + 2][j] - o)
-                            + (upper_y[c][j] - o)
-                            + (upper_z[c][j] - o);
-                        a[j] = o + ks * sum;
-                    }
-                }
-                // While the plane is in the L1 cache (a pass over all ghosts after the
-                // sub-step took 8 % of the call).
-                mirror_plane(out, z, extents);
-            }
-            mirror_ends(out, extents);
-            std::mem::swap(current, next);
-        }
-        let end = current.as_chunks::<N>().0;
+    }
+
+    /// The cells of the first walled buffer back into `field`.
+    fn walled_out<const N: usize>(&mut self, [ex, ey, _]: [usize; 3], field: &mut [[f64; N]]) {
+        let (sy, sz) = (ex + 2, (ex + 2) * (ey + 2));
+        let end = self.walled[0].as_chunks::<N>().0;
         for (row, values) in field.chunks_exact_mut(ex).enumerate() {
             let first = 1 + sy * (row % ey + 1) + sz * (row / ey + 1);
             values.copy_from_slice(&end[first..first + ex]);
@@ -497,6 +588,44 @@ impl GridScratch {
             }
             None => inner.copy_from_slice(field),
         }
+    }
+}
+
+/// One uniform sub-step from the walled grid `source` into `out`: a_c + k s sum_f (a_other -
+/// a_c) in every cell and the x ghosts between the rows of each z plane (one loop a plane, from
+/// cell (1, 1, z) to (n_x, n_y, z), which vectorises; a loop per row of 31 cells did not), each
+/// plane's ghosts mirrored while it is in the L1 cache (a pass over all ghosts after the
+/// sub-step took 8 % of the call). The z ghost planes are left to [`mirror_ends`].
+fn uniform_sub_step<const N: usize>(
+    source: &[[f64; N]],
+    out: &mut [[f64; N]],
+    extents: [usize; 3],
+    ks: f64,
+) {
+    let [ex, ey, ez] = extents;
+    let (sy, sz) = (ex + 2, (ex + 2) * (ey + 2));
+    let span = ex + sy * (ey - 1);
+    for z in 1..=ez {
+        let first = 1 + sy + sz * z;
+        let at = |offset: usize| &source[offset..offset + span];
+        let (lower_z, lower_y) = (at(first - sz), at(first - sy));
+        let (upper_y, upper_z) = (at(first + sy), at(first + sz));
+        let along_x = &source[first - 1..first + span + 1];
+        let plane = &mut out[first..first + span];
+        for (c, a) in plane.iter_mut().enumerate() {
+            let own = along_x[c + 1];
+            for j in 0..N {
+                let o = own[j];
+                let sum = (lower_z[c][j] - o)
+                    + (lower_y[c][j] - o)
+                    + (along_x[c][j] - o)
+                    + (along_x[c + 2][j] - o)
+                    + (upper_y[c][j] - o)
+                    + (upper_z[c][j] - o);
+                a[j] = o + ks * sum;
+            }
+        }
+        mirror_plane(out, z, extents);
     }
 }
 
@@ -568,6 +697,13 @@ fn sum_rates<const N: usize>(
             }
         }
         sink(c, own, r);
+    }
+}
+
+/// Grows `v` to at least `len` entries (never shrinks).
+fn grow(v: &mut Vec<f64>, len: usize) {
+    if v.len() < len {
+        v.resize(len, 0.0);
     }
 }
 
