@@ -404,18 +404,21 @@ impl GridScratch {
 
     /// `steps` sub-steps of `conservative` (or of `paper` with one Gamma everywhere, taken into
     /// `ks`) on a three-axis grid whose faces all have one conductance k and whose cells all
-    /// have one dtau / V = s: a_c += k s sum_f (a_other - a_c), summed in the face sweep's
-    /// order with k s taken out of the sum. The six
+    /// have one dtau / V = s: a_c (1 - 6 k s) + k s sum_f a_other, which is a_c + k s sum_f
+    /// (a_other - a_c) with six additions a cell where the differences took eleven. The six
     /// conductances and dtau / V_c that the general sweep loads per cell are constants, so a
     /// sub-step reads seven values and writes one (0.78-0.80x the time of the voidage call on
-    /// the dense scene, 0.48-0.55x with the four components of smoothExchange); its bits
-    /// differ from the face sweep's by round-off (a few ulp of the largest value). Two
+    /// the dense scene, 0.48-0.55x with the four components of smoothExchange; the neighbour
+    /// sum took it to 0.85x of that, 0.82x with four components); its bits differ from the
+    /// face sweep's by round-off (a few ulp of the largest value). Two
     /// sub-steps per pass over the planes (each plane read twice while in the cache) were
     /// measured and dropped: 0.97-1.02x, also with four components (1.2 MB a buffer).
     ///
     /// The walls: the field sits in a grid with one layer of ghost cells on each wall, set to
-    /// the value of the cell they face after every sub-step (`mirror_plane`), so a wall face's
-    /// difference is exactly zero, its flux too, as in the face sweep which has no such face.
+    /// the value of the cell they face after every sub-step (`mirror_plane`), so a wall face
+    /// adds k s a_c to the sum that the (1 - 6 k s) takes away again: no flux, as in the face
+    /// sweep which has no such face, to round-off (each value is counted six times in all, once
+    /// a face side or ghost, so the total is kept to a few ulp a cell).
     /// Each z plane is one loop over its cells and the x ghosts between its rows (long loops
     /// that vectorise; a loop per row of 31 cells did not); those ghosts get values that the
     /// mirror then overwrites, so no value computed for a ghost outlives its sub-step, and the
@@ -591,8 +594,9 @@ impl GridScratch {
     }
 }
 
-/// One uniform sub-step from the walled grid `source` into `out`: a_c + k s sum_f (a_other -
-/// a_c) in every cell and the x ghosts between the rows of each z plane (one loop a plane, from
+/// One uniform sub-step from the walled grid `source` into `out`: a_c (1 - 6 k s) + k s
+/// sum_f a_other in every cell (the neighbours summed in pairs; summed in a chain, the time
+/// was the same) and the x ghosts between the rows of each z plane (one loop a plane, from
 /// cell (1, 1, z) to (n_x, n_y, z), which vectorises; a loop per row of 31 cells did not), each
 /// plane's ghosts mirrored while it is in the L1 cache (a pass over all ghosts after the
 /// sub-step took 8 % of the call). The z ghost planes are left to [`mirror_ends`].
@@ -605,6 +609,7 @@ fn uniform_sub_step<const N: usize>(
     let [ex, ey, ez] = extents;
     let (sy, sz) = (ex + 2, (ex + 2) * (ey + 2));
     let span = ex + sy * (ey - 1);
+    let keep = 1.0 - 6.0 * ks;
     for z in 1..=ez {
         let first = 1 + sy + sz * z;
         let at = |offset: usize| &source[offset..offset + span];
@@ -615,14 +620,10 @@ fn uniform_sub_step<const N: usize>(
         for (c, a) in plane.iter_mut().enumerate() {
             let own = along_x[c + 1];
             for j in 0..N {
-                let o = own[j];
-                let sum = (lower_z[c][j] - o)
-                    + (lower_y[c][j] - o)
-                    + (along_x[c][j] - o)
-                    + (along_x[c + 2][j] - o)
-                    + (upper_y[c][j] - o)
-                    + (upper_z[c][j] - o);
-                a[j] = o + ks * sum;
+                let neighbours = (lower_z[c][j] + upper_z[c][j])
+                    + (lower_y[c][j] + upper_y[c][j])
+                    + (along_x[c][j] + along_x[c + 2][j]);
+                a[j] = keep * own[j] + ks * neighbours;
             }
         }
         mirror_plane(out, z, extents);
