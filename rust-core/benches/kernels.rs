@@ -793,6 +793,17 @@ fn grid_sweep(c: &mut Criterion) {
     )
     .unwrap();
     let mut g = c.benchmark_group("grid_sweep");
+    // PCM on the same scene, the reference of issue 3's cost ratio (the mesh checked once, as
+    // in the solver).
+    {
+        let view = mesh.view();
+        let pcm = CentreVoidage::new(0.01).unwrap();
+        let mut alpha = vec![0.0; mesh.n_cells()];
+        let mut pa = vec![0.0; cl.len()];
+        g.bench_function(BenchmarkId::from_parameter("centre"), |b| {
+            b.iter(|| black_box(pcm.compute(&p, &view, &mut alpha, &mut pa).unwrap()));
+        });
+    }
     let cases = [
         ("grid", mesh.topology(), DiffusionForm::Paper),
         ("grid_general", unequal, DiffusionForm::Conservative),
@@ -852,6 +863,11 @@ fn grid_sweep(c: &mut Criterion) {
                 .map(|c| if c % 3 == 0 { 50.0 } else { 0.0 })
                 .collect();
             let mut us = vec![[0.0, 0.0, 0.1]; n];
+            // The voidage call first, so that the case also runs when a filter leaves the
+            // voidage case out.
+            model
+                .compute_on(&p, &dmesh, &mut SerialHalo, &mut alpha, &mut pa)
+                .unwrap();
             g.bench_function(BenchmarkId::from_parameter(format!("{id}_exchange")), |b| {
                 b.iter(|| {
                     black_box(
