@@ -868,6 +868,20 @@ fn grid_sweep(c: &mut Criterion) {
             model
                 .compute_on(&p, &dmesh, &mut SerialHalo, &mut alpha, &mut pa)
                 .unwrap();
+            // The voidage and the exchange fields in turn, as in a coupling step: one and four
+            // components through the same scratch.
+            g.bench_function(BenchmarkId::from_parameter(format!("{id}_both")), |b| {
+                b.iter(|| {
+                    model
+                        .compute_on(&p, &dmesh, &mut SerialHalo, &mut alpha, &mut pa)
+                        .unwrap();
+                    black_box(
+                        model
+                            .smooth_exchange_on(&dmesh, &mut SerialHalo, &mut ksl, &mut us)
+                            .unwrap(),
+                    )
+                });
+            });
             g.bench_function(BenchmarkId::from_parameter(format!("{id}_exchange")), |b| {
                 b.iter(|| {
                     black_box(

@@ -1023,7 +1023,7 @@ pub(crate) fn run_diffusion<const N: usize>(
 
 /// Grows `v` to at least `len` entries (never shrinks: a buffer sized for four components keeps
 /// serving the one-component calls without reallocating).
-fn grow(v: &mut Vec<f64>, len: usize) {
+pub(crate) fn grow(v: &mut Vec<f64>, len: usize) {
     if v.len() < len {
         v.resize(len, 0.0);
     }
@@ -1762,6 +1762,21 @@ mod tests {
                 sweep(None, &ones, &mut faces, &mut DiffusionScratch::new());
                 let mut grid = component(j);
                 sweep(Some(mesh.adjacency()), &ones, &mut grid, &mut scratch);
+                // The scratch grown for four components gives a fresh one's bits: what the
+                // longer layout left in its buffers reaches no cell.
+                let mut fresh = component(j);
+                sweep(
+                    Some(mesh.adjacency()),
+                    &ones,
+                    &mut fresh,
+                    &mut DiffusionScratch::new(),
+                );
+                assert!(
+                    grid.iter()
+                        .zip(&fresh)
+                        .all(|(g, f)| g.to_bits() == f.to_bits()),
+                    "{label}, {j}: reused scratch"
+                );
                 let largest = faces.iter().fold(0.0_f64, |a, v| a.max(v.abs()));
                 let (before, after) = (total(&component(j), &m.volumes), total(&grid, &m.volumes));
                 assert!((after - before).abs() <= 1e-13 * before, "{label}, {j}");

@@ -27,7 +27,7 @@
 //! must also be the same in every cell) it takes both as constants and walls the grid with
 //! ghost cells, which equals the face sweep to round-off rather than to the bit.
 
-use super::smoothing::MeshTopology;
+use super::smoothing::{grow, MeshTopology};
 
 /// The grid a mesh's internal faces form, when they do.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -258,12 +258,8 @@ impl GridScratch {
                 .copied()
                 .filter(|&g0| gamma.iter().all(|&g| g == g0)),
         };
-        if let (Some(g), Some(k), Some(s), true) = (
-            same_gamma,
-            self.uniform_conductance,
-            uniform_step_over_volume,
-            grid.strides[1] != 0 && grid.strides[2] != 0,
-        ) {
+        if let (Some(g), Some((k, s))) = (same_gamma, self.uniform(grid, uniform_step_over_volume))
+        {
             self.uniform_substeps(grid, k * s * g, field, steps);
             return;
         }
@@ -336,11 +332,7 @@ impl GridScratch {
         if steps == 0 {
             return;
         }
-        if let (Some(k), Some(s), true) = (
-            self.uniform_conductance,
-            uniform_step_over_volume,
-            grid.strides[1] != 0 && grid.strides[2] != 0,
-        ) {
+        if let Some((k, s)) = self.uniform(grid, uniform_step_over_volume) {
             let rate = &mut rate[..field.len()];
             self.uniform_substeps_with_processor_faces(
                 grid,
@@ -400,6 +392,15 @@ impl GridScratch {
             field.len(),
             |c, _, r| rate[c] = r,
         );
+    }
+
+    /// The one face conductance k and the one dtau / V_c = s of a three-axis grid, when the
+    /// uniform sweep may take them as constants.
+    fn uniform(&self, grid: &TensorGrid, step_over_volume: Option<f64>) -> Option<(f64, f64)> {
+        let three_axes = grid.strides[1] != 0 && grid.strides[2] != 0;
+        self.uniform_conductance
+            .zip(step_over_volume)
+            .filter(|_| three_axes)
     }
 
     /// `steps` sub-steps of `conservative` (or of `paper` with one Gamma everywhere, taken into
@@ -519,17 +520,16 @@ impl GridScratch {
         self.walled_out(extents, field);
     }
 
-    /// Sizes the two walled buffers for `extents` and `N` components and lays `field` into the
-    /// first with its ghosts set.
+    /// Grows the two walled buffers to `extents` and `N` components and lays `field` into the
+    /// first with its ghosts set. They only grow, so that the voidage (one component) and the
+    /// exchange fields (four) of a coupling step share them without zeroing 2.3 MB a step on
+    /// the dense scene; what a longer layout left in the ghosts along the edges is read only
+    /// for the x ghosts that the mirror overwrites.
     fn walled_in<const N: usize>(&mut self, extents: [usize; 3], field: &[[f64; N]]) {
         let [ex, ey, ez] = extents;
         let (sy, sz) = (ex + 2, (ex + 2) * (ey + 2));
-        let len = N * sz * (ez + 2);
         for buffer in &mut self.walled {
-            if buffer.len() != len {
-                buffer.clear();
-                buffer.resize(len, 0.0);
-            }
+            grow(buffer, N * sz * (ez + 2));
         }
         let start = self.walled[0].as_chunks_mut::<N>().0;
         for (row, values) in field.chunks_exact(ex).enumerate() {
@@ -698,13 +698,6 @@ fn sum_rates<const N: usize>(
             }
         }
         sink(c, own, r);
-    }
-}
-
-/// Grows `v` to at least `len` entries (never shrinks).
-fn grow(v: &mut Vec<f64>, len: usize) {
-    if v.len() < len {
-        v.resize(len, 0.0);
     }
 }
 
