@@ -38,7 +38,7 @@ use coupling_core::voidage::SATELLITES;
 use coupling_core::{
     cell_value_scalar, cell_value_vector, compute_forces, exchange_fields, CellCentreIndex,
     CentreVoidage, DiffusionForm, DiffusionVoidage, DividedVoidage, ErgunWenYu, FluidAtParticles,
-    FluidProperties, ForceModel, ForceOutputs, SizeWeighted,
+    FluidProperties, ForceModel, ForceOutputs, ParticleView, SizeWeighted,
 };
 use criterion::{BenchmarkId, Criterion, Throughput};
 
@@ -478,28 +478,32 @@ fn grid(c: &mut Criterion, meta: &mut Meta) {
                 vec![[0.0; 3]; np],
             );
             let mut drag_model = [ForceModel::ErgunWenYuDrag(ErgunWenYu::default())];
-            let mut g = c.benchmark_group("cell_value_drag");
-            g.throughput(Throughput::Elements(np as u64));
-            g.bench_function(BenchmarkId::from_parameter(&bid), |b| {
-                b.iter(|| {
-                    cell_value_vector(&cl.cells, &f.u, &mut u_p).unwrap();
-                    cell_value_scalar(&cl.cells, &f.alpha, &mut alpha_p).unwrap();
-                    let at = FluidAtParticles {
-                        velocity: &u_p,
-                        fluid_fraction: &alpha_p,
-                        pressure_gradient: &[],
-                        fluid_acceleration: &[],
-                    };
-                    let mut out = ForceOutputs {
-                        total: &mut total,
-                        drag: &mut drag,
-                        drag_coefficient: &mut k,
-                        exchange_explicit: &mut fe,
-                    };
-                    compute_forces(&mut drag_model, &fluid, &p, &at, 1e-4, &mut out).unwrap();
+            // One pipeline, timed for the particles in two orders below.
+            let mut time_cell_value_drag = |c: &mut Criterion, group: &str, p: &ParticleView| {
+                let mut g = c.benchmark_group(group);
+                g.throughput(Throughput::Elements(np as u64));
+                g.bench_function(BenchmarkId::from_parameter(&bid), |b| {
+                    b.iter(|| {
+                        cell_value_vector(p.cells, &f.u, &mut u_p).unwrap();
+                        cell_value_scalar(p.cells, &f.alpha, &mut alpha_p).unwrap();
+                        let at = FluidAtParticles {
+                            velocity: &u_p,
+                            fluid_fraction: &alpha_p,
+                            pressure_gradient: &[],
+                            fluid_acceleration: &[],
+                        };
+                        let mut out = ForceOutputs {
+                            total: &mut total,
+                            drag: &mut drag,
+                            drag_coefficient: &mut k,
+                            exchange_explicit: &mut fe,
+                        };
+                        compute_forces(&mut drag_model, &fluid, p, &at, 1e-4, &mut out).unwrap();
+                    });
                 });
-            });
-            g.finish();
+                g.finish();
+            };
+            time_cell_value_drag(c, "cell_value_drag", &p);
             meta.add(
                 "cell_value_drag", &bid, np, nc, 472.0, 0.0, 148.0 * npf + 32.0 * ncf, 0,
                 "cell_value_vector(u) 80 + cell_value_scalar(alpha) 32 + compute_forces([ErgunWenYuDrag]) 360",
@@ -529,28 +533,7 @@ fn grid(c: &mut Criterion, meta: &mut Meta) {
                 0,
                 "as size_weighted, particles sorted by host cell",
             );
-            let mut g = c.benchmark_group("cell_value_drag_sorted");
-            g.throughput(Throughput::Elements(np as u64));
-            g.bench_function(BenchmarkId::from_parameter(&bid), |b| {
-                b.iter(|| {
-                    cell_value_vector(&sorted.cells, &f.u, &mut u_p).unwrap();
-                    cell_value_scalar(&sorted.cells, &f.alpha, &mut alpha_p).unwrap();
-                    let at = FluidAtParticles {
-                        velocity: &u_p,
-                        fluid_fraction: &alpha_p,
-                        pressure_gradient: &[],
-                        fluid_acceleration: &[],
-                    };
-                    let mut out = ForceOutputs {
-                        total: &mut total,
-                        drag: &mut drag,
-                        drag_coefficient: &mut k,
-                        exchange_explicit: &mut fe,
-                    };
-                    compute_forces(&mut drag_model, &fluid, &ps, &at, 1e-4, &mut out).unwrap();
-                });
-            });
-            g.finish();
+            time_cell_value_drag(c, "cell_value_drag_sorted", &ps);
             meta.add(
                 "cell_value_drag_sorted",
                 &bid,

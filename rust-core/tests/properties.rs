@@ -936,18 +936,10 @@ fn inject(s: &Scene, d: &Defect) -> (BoxMesh, Cloud, Expect) {
         }
         Defect::ShortParticleSlice(w) => {
             match w {
-                0 => {
-                    c.velocities.pop();
-                }
-                1 => {
-                    c.radii.pop();
-                }
-                2 => {
-                    c.cells.pop();
-                }
-                _ => {
-                    c.positions.pop();
-                }
+                0 => shorten(&mut c.velocities),
+                1 => shorten(&mut c.radii),
+                2 => shorten(&mut c.cells),
+                _ => shorten(&mut c.positions),
             }
             Expect::LengthMismatch
         }
@@ -956,21 +948,11 @@ fn inject(s: &Scene, d: &Defect) -> (BoxMesh, Cloud, Expect) {
                 Expect::Nothing
             } else {
                 match w {
-                    0 => {
-                        m.neighbour.pop();
-                    }
-                    1 => {
-                        m.coefficient.pop();
-                    }
-                    2 => {
-                        m.owner.pop();
-                    }
-                    3 => {
-                        m.sizes.pop();
-                    }
-                    _ => {
-                        m.centres.pop();
-                    }
+                    0 => shorten(&mut m.neighbour),
+                    1 => shorten(&mut m.coefficient),
+                    2 => shorten(&mut m.owner),
+                    3 => shorten(&mut m.sizes),
+                    _ => shorten(&mut m.centres),
                 }
                 Expect::LengthMismatch
             }
@@ -986,6 +968,11 @@ fn inject(s: &Scene, d: &Defect) -> (BoxMesh, Cloud, Expect) {
         }
     };
     (m, c, expect)
+}
+
+/// Drops the last entry of one of a scene's slices (a short-slice defect).
+fn shorten<T>(slice: &mut Vec<T>) {
+    slice.pop();
 }
 
 /// The whole coupling step through the validating constructors, as the bridge runs it.

@@ -147,6 +147,33 @@ fn largest_if_finite(values: &[f64]) -> Option<f64> {
     Some(if max == 0.0 { 0.0 } else { max })
 }
 
+/// The last stage every voidage model shares: bounds `field` (the cell solid fraction on entry,
+/// the fluid fraction alpha_f in `[alpha_min, 1]` on exit, see [`bound_in_place`]), gives each
+/// particle its host cell's alpha_f (1 off this rank) and reports the call, with the located
+/// volume (m^3) and count of the deposit.
+///
+/// # Errors
+/// As [`bound_in_place`] and [`particle_fluid_fractions`].
+pub(crate) fn bound_and_report(
+    particles: &ParticleView,
+    cell_volumes: &[f64],
+    alpha_min: f64,
+    (particle_volume, located): (f64, usize),
+    field: &mut [f64],
+    particle_fluid_fraction: &mut [f64],
+) -> Result<VoidageReport> {
+    let (clipped_volume, clipped_cells, max_solid_fraction) =
+        bound_in_place(field, cell_volumes, alpha_min)?;
+    particle_fluid_fractions(particles, field, particle_fluid_fraction)?;
+    Ok(VoidageReport {
+        particle_volume,
+        clipped_volume,
+        clipped_cells,
+        max_solid_fraction,
+        located,
+    })
+}
+
 /// The larger of two values without NaN: one `maxpd`, where `f64::max` adds a NaN test and a
 /// blend to each lane's chain of dependent operations.
 #[inline]

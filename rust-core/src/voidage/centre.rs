@@ -1,6 +1,6 @@
 //! `centre`: the particle-centroid method (PCM).
 
-use super::bounding::{bound_in_place, particle_fluid_fractions, pcm_solid_fraction};
+use super::bounding::{bound_and_report, pcm_solid_fraction};
 use super::VoidageReport;
 use crate::error::{check_len, check_open, Result};
 use crate::mesh::MeshView;
@@ -83,16 +83,14 @@ impl CentreVoidage {
         )?;
         let (particle_volume, located) =
             pcm_solid_fraction(particles, mesh.cell_volumes, fluid_fraction)?;
-        let (clipped_volume, clipped_cells, max_solid_fraction) =
-            bound_in_place(fluid_fraction, mesh.cell_volumes, self.alpha_min)?;
-        particle_fluid_fractions(particles, fluid_fraction, particle_fluid_fraction)?;
-        Ok(VoidageReport {
-            particle_volume,
-            clipped_volume,
-            clipped_cells,
-            max_solid_fraction,
-            located,
-        })
+        bound_and_report(
+            particles,
+            mesh.cell_volumes,
+            self.alpha_min,
+            (particle_volume, located),
+            fluid_fraction,
+            particle_fluid_fraction,
+        )
     }
 }
 

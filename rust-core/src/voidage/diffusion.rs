@@ -1,9 +1,7 @@
 //! `diffusion`: PCM voidage smoothed by a pseudo-time diffusion for coarse particles
 //! (paper eq 13-15, "virtual mass distribution function").
 
-use super::bounding::{
-    bound_in_place, particle_fluid_fractions, pcm_solid_fraction, SOLID_FRACTION,
-};
+use super::bounding::{bound_and_report, pcm_solid_fraction, SOLID_FRACTION};
 use super::halo::{CellFaces, DiffusionMesh, Halo, ProcessorFaces, SerialHalo};
 use super::smoothing::{diffuse, plan_diffusion, run_diffusion};
 pub use super::smoothing::{
@@ -379,16 +377,14 @@ impl DiffusionVoidage {
             self.gamma_origin.forget();
         }
 
-        let (clipped_volume, clipped_cells, max_solid_fraction) =
-            bound_in_place(fluid_fraction, topology.cell_volumes, self.alpha_min)?;
-        particle_fluid_fractions(particles, fluid_fraction, particle_fluid_fraction)?;
-        Ok(VoidageReport {
-            particle_volume,
-            clipped_volume,
-            clipped_cells,
-            max_solid_fraction,
-            located,
-        })
+        bound_and_report(
+            particles,
+            topology.cell_volumes,
+            self.alpha_min,
+            (particle_volume, located),
+            fluid_fraction,
+            particle_fluid_fraction,
+        )
     }
 
     /// Applies the diffusion of the last compute (same Gamma, tau and operator; `perClass` uses

@@ -2,7 +2,7 @@
 //! going to the cell that holds its point (the well-known CFDEM-style reference model; the point
 //! layout here is this crate's own).
 
-use super::bounding::{bound_in_place, particle_fluid_fractions};
+use super::bounding::bound_and_report;
 use super::VoidageReport;
 use crate::error::{check_len, check_open, CouplingError, Result};
 use crate::mesh::check_positive;
@@ -206,16 +206,14 @@ impl DividedVoidage {
         for (s, v) in fluid_fraction.iter_mut().zip(cell_volumes) {
             *s /= v;
         }
-        let (clipped_volume, clipped_cells, max_solid_fraction) =
-            bound_in_place(fluid_fraction, cell_volumes, self.alpha_min)?;
-        particle_fluid_fractions(particles, fluid_fraction, particle_fluid_fraction)?;
-        Ok(VoidageReport {
-            particle_volume,
-            clipped_volume,
-            clipped_cells,
-            max_solid_fraction,
-            located,
-        })
+        bound_and_report(
+            particles,
+            cell_volumes,
+            self.alpha_min,
+            (particle_volume, located),
+            fluid_fraction,
+            particle_fluid_fraction,
+        )
     }
 }
 
