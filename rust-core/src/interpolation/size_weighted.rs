@@ -56,6 +56,12 @@ pub struct CellCentreIndex {
     dims: [usize; 3],
     starts: Vec<usize>,
     cells: Vec<usize>,
+    /// Per row of buckets along x (row j + dims_y k), the bounds of its centres' y and z
+    /// (m): `[y_min, y_max, z_min, z_max]`, `[inf, -inf, inf, -inf]` for an empty row. A scan
+    /// passes over a row farther than r from the particle in y and z without reading it: on a
+    /// grid of cubic cells, a sphere of r = h spans 3 x 3 rows of buckets, of which about pi
+    /// reach it.
+    row_bounds: Vec<[f64; 4]>,
     /// Per cell (cell order), for the queries from a host cell: its centre (m) and its
     /// clearance, a lower bound on the distance to every other centre (m; [`NOT_LISTED`] if
     /// the cell's neighbourhood is not listed).
@@ -144,6 +150,15 @@ impl CellCentreIndex {
             dims,
             starts: vec![0; dims[0] * dims[1] * dims[2] + 1],
             cells: vec![0; cell_centres.len()],
+            row_bounds: vec![
+                [
+                    f64::INFINITY,
+                    f64::NEG_INFINITY,
+                    f64::INFINITY,
+                    f64::NEG_INFINITY
+                ];
+                dims[1] * dims[2]
+            ],
             hosts: Vec::new(),
             reach: NEIGHBOURHOOD_SAFETY * h,
             near_starts: Vec::new(),
@@ -162,6 +177,13 @@ impl CellCentreIndex {
             index.cells[fill[b]] = c;
             index.centres[fill[b]] = *x;
             fill[b] += 1;
+            let bounds = &mut index.row_bounds[b / dims[0]];
+            *bounds = [
+                bounds[0].min(x[1]),
+                bounds[1].max(x[1]),
+                bounds[2].min(x[2]),
+                bounds[3].max(x[2]),
+            ];
         }
         (index.hosts, index.near_starts, index.near) = neighbourhoods(&index, cell_centres);
         index
@@ -273,7 +295,7 @@ impl CellCentreIndex {
         if !r2.is_normal() {
             // r^2 overflows (r > ~1.3e154 m) or is subnormal: compare and measure in units of
             // r, so that the distances stay exact to round-off instead of becoming inf (or 0).
-            self.for_each_bucket_run(x, r, |run| {
+            self.for_each_bucket_run(x, r, None, |run| {
                 for q in run {
                     let d2 = ((Vector3::from(self.centres[q]) - p) / r).norm_squared();
                     if d2 <= 1.0 {
@@ -285,7 +307,7 @@ impl CellCentreIndex {
         }
         let mut picked = [(0_usize, 0.0_f64); SCAN_BUFFER];
         let mut n_picked = 0;
-        self.for_each_bucket_run(x, r, |run| {
+        self.for_each_bucket_run(x, r, Some(r2), |run| {
             if n_picked + run.len() > SCAN_BUFFER {
                 // Too many for the buffer: what it holds first, then this run one by one if it
                 // alone would overflow it (a sphere of many cells).
@@ -319,14 +341,36 @@ impl CellCentreIndex {
     /// Calls `scan(run)` for each row along x of the buckets that the box of half-edge `r`
     /// (m) about `x` touches, in bucket order: `run` is the positions of that row's entries in
     /// `cells` / `centres`, contiguous because the buckets of a row are consecutive.
+    ///
+    /// With `r2` (r^2, m^2) a row is passed over when its bounds in y and z alone put every
+    /// centre of it farther than that: with dy, dz the distances from `x` to the row's ranges,
+    /// a centre's squared distance as the scans compute it, (dx^2 + dy_c^2) + dz_c^2, is at
+    /// least dy^2 + dz^2 in floating point too (each rounding is monotone and every term is
+    /// non-negative), so no centre with d^2 <= r2 is ever passed over.
     #[inline]
-    fn for_each_bucket_run(&self, x: [f64; 3], r: f64, mut scan: impl FnMut(Range<usize>)) {
+    fn for_each_bucket_run(
+        &self,
+        x: [f64; 3],
+        r: f64,
+        r2: Option<f64>,
+        mut scan: impl FnMut(Range<usize>),
+    ) {
         let lo = [0, 1, 2].map(|a| self.axis_bucket(a, x[a] - r));
         let hi = [0, 1, 2].map(|a| self.axis_bucket(a, x[a] + r));
         for k in lo[2]..=hi[2] {
             for j in lo[1]..=hi[1] {
-                let row = self.dims[0] * (j + self.dims[1] * k);
-                scan(self.starts[row + lo[0]]..self.starts[row + hi[0] + 1]);
+                let row = j + self.dims[1] * k;
+                if let Some(r2) = r2 {
+                    let [y_min, y_max, z_min, z_max] = self.row_bounds[row];
+                    // An empty row's bounds make both distances +inf.
+                    let dy = (y_min - x[1]).max(x[1] - y_max).max(0.0);
+                    let dz = (z_min - x[2]).max(x[2] - z_max).max(0.0);
+                    if dy * dy + dz * dz > r2 {
+                        continue;
+                    }
+                }
+                let first = self.dims[0] * row;
+                scan(self.starts[first + lo[0]]..self.starts[first + hi[0] + 1]);
             }
         }
     }
@@ -982,6 +1026,29 @@ mod tests {
     /// whose middle one is long, so that the buffer holds the first row's centres when it
     /// comes), subnormal and huge radii (the scaled path), centres exactly on a sphere, and
     /// spheres off the mesh.
+    #[test]
+    fn rows_beyond_the_sphere_in_y_and_z_are_not_scanned() {
+        // Unit cubes, one centre a bucket: a sphere of r = 1 about a centre spans 3 x 3 rows
+        // of buckets, and its centre row and the four rows beside it (at distance 1) can hold
+        // a centre inside; the four diagonal rows (sqrt 2 away) cannot.
+        let centres: Vec<[f64; 3]> = (0..1000)
+            .map(|c| [c % 10, c / 10 % 10, c / 100].map(|i| f64::from(i) + 0.5))
+            .collect();
+        let index = CellCentreIndex::with_bucket_size(&centres, 1.0).unwrap();
+        assert_eq!(index.dims, [10, 10, 10]);
+        let runs = |r2: Option<f64>| {
+            let mut n = 0;
+            index.for_each_bucket_run([4.5, 4.5, 4.5], 1.0, r2, |_| n += 1);
+            n
+        };
+        assert_eq!(runs(None), 9);
+        assert_eq!(runs(Some(1.0)), 5);
+        // Outside the box: no row is scanned.
+        let mut n = 0;
+        index.for_each_bucket_run([4.5, 12.0, 4.5], 1.0, Some(1.0), |_| n += 1);
+        assert_eq!(n, 0);
+    }
+
     #[test]
     fn run_scan_visits_what_the_bucket_scan_visits() {
         let mut rng = SplitMix64::new(11);
