@@ -27,29 +27,25 @@ with --relative-lcase):
     CFD/0/U                            inlet velocity u0 (and the initial field)
 """
 import argparse
+import functools
+import importlib.util
 import json
 import math
 import os
+import pathlib
 import sys
 
 HERE = os.path.dirname(os.path.abspath(__file__))
-
-
-def find_repo_root(start):
-    env = os.environ.get("REPO_ROOT")
-    if env:
-        return os.path.abspath(env)
-    d = start
-    while d != os.path.dirname(d):
-        if os.path.isdir(os.path.join(d, "liggghts-case")) and os.path.isdir(os.path.join(d, "tutorials")):
-            return d
-        d = os.path.dirname(d)
+# The modules the tutorials share are in tutorials/common of the repository: REPO_ROOT's if it is set
+# (Allrun exports it, so that a run folder copied out of the repository finds them), else the nearest
+# one above this script (Python imports a module from the first folder on sys.path that holds it).
+REPO_CANDIDATES = ([os.path.abspath(os.environ["REPO_ROOT"])] if os.environ.get("REPO_ROOT")
+                   else [HERE, *map(str, pathlib.Path(HERE).parents)])
+sys.path[:0] = [os.path.join(d, "tutorials", "common") for d in REPO_CANDIDATES]
+if importlib.util.find_spec("case_setup") is None:
     sys.exit("setup_case.py: cannot find the repository root (a folder holding liggghts-case/ and "
              "tutorials/); set REPO_ROOT")
-
-
-ROOT = find_repo_root(HERE)
-sys.path.insert(0, os.path.join(ROOT, "tutorials", "common"))
+import case_setup  # noqa: E402
 import pipe_mesh  # noqa: E402
 
 # ---------------------------------------------------------------- fixed case data (SI) ----
@@ -83,24 +79,10 @@ POISSON = 0.45
 RESTITUTION = 0.3
 FRICTION = 0.5
 PROFILE_TIMES = (0.25, 0.5, 0.75, 1.0, 1.25, 1.5, 1.75, 2.0, 2.25, 2.5, 2.75, 3.0)
-HEADER = """/*--------------------------------*- C++ -*----------------------------------*\\
-  Written by tutorials/binarySegregation/setup_case.py ({args}); edit that script, not this file.
-\\*---------------------------------------------------------------------------*/
-FoamFile
-{{
-    version     2.0;
-    format      ascii;
-    class       {cls};
-    {loc}object      {obj};
-}}
-// * * * * * * * * * * * * * * * * * * * * * * * * * * * * * * * * * * * * * //
-"""
+WRITER = "tutorials/binarySegregation/setup_case.py"   # named in the banner of every dictionary
+header = functools.partial(case_setup.foam_header, WRITER)   # header(args_text, cls, obj, location)
+write = case_setup.write_case_file                           # write(case, rel, text)
 fmt = pipe_mesh.fmt
-
-
-def header(args_text, cls, obj, loc=None):
-    loc_line = ('location    "%s";\n    ' % loc) if loc else ""
-    return HEADER.format(args=args_text, cls=cls, obj=obj, loc=loc_line)
 
 
 def rayleigh_time(d, youngs=YOUNGS, poisson=POISSON, rho=RHO_P):
@@ -236,22 +218,6 @@ writeInterval   %s;
 """ % (fmt(CFD_DT), p["coupling_interval"], fmt(p["dem_dt_s"]), fmt(p["end_time_s"]), fmt(p["write_interval_s"]))
 
 
-def decompose_par_dict(n):
-    return header("--np %d" % n, "dictionary", "decomposeParDict", "system") + """
-numberOfSubdomains %d;
-
-method          simple;
-
-simpleCoeffs
-{
-    n           (%d 1 1);       // split across the pipe: every rank holds part of each group
-    delta       0.001;
-}
-
-// ************************************************************************* //
-""" % (n, n)
-
-
 def u_field(args_text, p):
     u0 = p["u0_m_s"]
     return header(args_text, "volVectorField", "U", "0") + """
@@ -343,14 +309,6 @@ diagnostics
        fmt(p["fine_diameter_m"]), fmt(p["coarse_diameter_m"]), fmt(RHO_P), times)
 
 
-def write(case, rel, text):
-    path = os.path.join(case, rel)
-    os.makedirs(os.path.dirname(path), exist_ok=True)
-    with open(path, "w") as f:
-        f.write(text)
-    print("setup_case.py: wrote %s" % rel)
-
-
 def main():
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--u0", type=float, default=1.0, help="inlet velocity, m/s (default 1.0)")
@@ -376,9 +334,7 @@ def main():
     case = os.path.abspath(a.case)
     p = parameters(a)
     args_text = args_text_of(a)
-    lcase = os.path.join(ROOT, "liggghts-case")
-    if a.relative_lcase:
-        lcase = os.path.relpath(lcase, os.path.join(case, "DEM"))
+    lcase = case_setup.lcase_path(case, a.relative_lcase)
     n_dec = a.np if a.np > 1 else 2
     length = p["pipe_length_m"]
     bm_header = header("pipe length %g m" % length, "dictionary", "blockMeshDict", "system")
@@ -388,7 +344,9 @@ def main():
           pipe_mesh.block_mesh_dict(0.5 * PIPE_DIAMETER, length, N_SQUARE, N_RADIAL, int(round(length / DZ)),
                                     SQUARE_FRACTION, INNER_BULGE, bm_header))
     write(case, "CFD/system/runControl", run_control(args_text, p))
-    write(case, "CFD/system/decomposeParDict", decompose_par_dict(n_dec))
+    write(case, "CFD/system/decomposeParDict",
+          case_setup.decompose_par_dict(WRITER, n_dec, "(%d 1 1)" % n_dec,
+                                        "split across the pipe: every rank holds part of each group"))
     write(case, "CFD/constant/couplingProperties", coupling_properties(args_text, p))
     write(case, "CFD/0/U", u_field(args_text, p))
     print("setup_case.py: %s run, u0 %g m/s, d_f %g mm, %s voidage; %d + %d particles; %d cells, "

@@ -2,7 +2,7 @@
 """blockMeshDict of a vertical pipe along z as a 5-block O-grid (shared by the tutorials).
 
     block_mesh_dict(radius, length, n_square, n_radial, n_z, square_fraction, inner_bulge,
-                    header_text) -> str
+                    header_text, length_label="length", comment_number=fmt) -> str
 
 Layout (seen from above): a central square block (half-side square_fraction * R, its edges
 bulged outwards to arcs through inner_bulge * a on the axes; 1 = straight) and four arc blocks
@@ -14,6 +14,10 @@ The wall is 4 n_square flat faces. Their vertices sit on a circle of radius
 Rv = R sqrt(2 pi / (n sin(2 pi / n))), n = 4 n_square, so the mesh cross-section equals pi R^2
 (the DEM cylinder's) instead of the smaller area of an inscribed polygon.
 Patches: inlet (z = 0), outlet (z = length), wall. Plain numbers only (no #calc).
+
+The comment block after the header quotes the pipe (D, length, square half-side, R):
+length_label names the length there ("length", or "H =" in the fluidised bed's dictionary) and
+comment_number formats those four numbers (the fluidised bed's uses "%g"). Neither changes the mesh.
 """
 import math
 
@@ -27,7 +31,8 @@ def wall_vertex_radius(radius, n_square):
     return radius * math.sqrt(2.0 * math.pi / (n_theta * math.sin(2.0 * math.pi / n_theta)))
 
 
-def block_mesh_dict(radius, length, n_square, n_radial, n_z, square_fraction, inner_bulge, header_text):
+def block_mesh_dict(radius, length, n_square, n_radial, n_z, square_fraction, inner_bulge, header_text,
+                    length_label="length", comment_number=fmt):
     R = radius
     n_theta = 4 * n_square
     Rv = wall_vertex_radius(R, n_square)
@@ -46,12 +51,13 @@ def block_mesh_dict(radius, length, n_square, n_radial, n_z, square_fraction, in
         ((2, 6, 7, 3), nr, "south"),
     ]
     out = [header_text]
-    out.append("// Vertical pipe D = %s m, length %s m, z up from the inlet at z = 0.\n" % (fmt(2 * R), fmt(length)))
+    out.append("// Vertical pipe D = %s m, %s %s m, z up from the inlet at z = 0.\n"
+               % (comment_number(2 * R), length_label, comment_number(length)))
     out.append("// O-grid: central square (half-side %s m) + four arc blocks; %d cells across,\n"
-               % (fmt(a), 2 * n_radial + n_square))
+               % (comment_number(a), 2 * n_radial + n_square))
     out.append("// %d around, %d along z. Wall vertices on radius %s m (area-preserving %d-gon\n"
                % (n_theta, n_z, fmt(Rv), n_theta))
-    out.append("// for R = %s m).\n\nscale 1;\n\nvertices\n(\n" % fmt(R))
+    out.append("// for R = %s m).\n\nscale 1;\n\nvertices\n(\n" % comment_number(R))
     for i, p in enumerate(pts):
         out.append("    (%s %s %s)  // %d\n" % (fmt(p[0]), fmt(p[1]), fmt(p[2]), i))
     out.append(");\n\nblocks\n(\n")

@@ -11,28 +11,23 @@ Re_mf = sqrt(33.7^2 + 0.0408 Ar) - 33.7.
 import argparse
 import csv
 import glob
+import importlib.util
 import json
 import os
+import pathlib
 import sys
 
 import numpy as np
 
 HERE = os.path.dirname(os.path.abspath(__file__))
-
-
-def find_repo_root(start):
-    env = os.environ.get("REPO_ROOT")
-    if env:
-        return os.path.abspath(env)
-    d = start
-    while d != os.path.dirname(d):
-        if os.path.isfile(os.path.join(d, "tutorials", "common", "analytic.py")):
-            return d
-        d = os.path.dirname(d)
+# The modules the tutorials share are in tutorials/common of the repository: REPO_ROOT's if it is set
+# (Allrun exports it, so that a run folder copied out of the repository finds them), else the nearest
+# one above this script (Python imports a module from the first folder on sys.path that holds it).
+REPO_CANDIDATES = ([os.path.abspath(os.environ["REPO_ROOT"])] if os.environ.get("REPO_ROOT")
+                   else [HERE, *map(str, pathlib.Path(HERE).parents)])
+sys.path[:0] = [os.path.join(d, "tutorials", "common") for d in REPO_CANDIDATES]
+if importlib.util.find_spec("analytic") is None:
     sys.exit("fig4b.py: cannot find tutorials/common/analytic.py; set REPO_ROOT")
-
-
-sys.path.insert(0, os.path.join(find_repo_root(HERE), "tutorials", "common"))
 import analytic  # noqa: E402
 
 

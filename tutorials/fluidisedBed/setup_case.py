@@ -14,29 +14,26 @@ copied elsewhere still finds it):
     CFD/0/U                       inlet velocity ramp (uniformFixedValue, table)
 """
 import argparse
+import functools
+import importlib.util
 import math
 import os
+import pathlib
 import sys
 
 HERE = os.path.dirname(os.path.abspath(__file__))
-
-
-def find_repo_root(start):
-    env = os.environ.get("REPO_ROOT")
-    if env:
-        return os.path.abspath(env)
-    d = start
-    while d != os.path.dirname(d):
-        if os.path.isdir(os.path.join(d, "liggghts-case")) and os.path.isdir(os.path.join(d, "tutorials")):
-            return d
-        d = os.path.dirname(d)
+# The modules the tutorials share are in tutorials/common of the repository: REPO_ROOT's if it is set
+# (Allrun exports it, so that a run folder copied out of the repository finds them), else the nearest
+# one above this script (Python imports a module from the first folder on sys.path that holds it).
+REPO_CANDIDATES = ([os.path.abspath(os.environ["REPO_ROOT"])] if os.environ.get("REPO_ROOT")
+                   else [HERE, *map(str, pathlib.Path(HERE).parents)])
+sys.path[:0] = [os.path.join(d, "tutorials", "common") for d in REPO_CANDIDATES]
+if importlib.util.find_spec("case_setup") is None:
     sys.exit("setup_case.py: cannot find the repository root (a folder holding liggghts-case/ and "
              "tutorials/); set REPO_ROOT")
-
-
-ROOT = find_repo_root(HERE)
-sys.path.insert(0, os.path.join(ROOT, "tutorials", "common"))
 import analytic  # noqa: E402
+import case_setup  # noqa: E402
+import pipe_mesh  # noqa: E402
 
 # ---------------------------------------------------------------- fixed case data (SI) ----
 PIPE_DIAMETER = 0.0276
@@ -52,94 +49,19 @@ DEM_DT = 1.0e-5
 COUPLING_INTERVAL = 10
 EPS_GUESS = 0.45       # voidage assumed to size the insertion (random loose packing + wall effect)
 OVERFILL = 1.25        # insert 25 % more than needed, then cut the bed at BED_HEIGHT
-HEADER = """/*--------------------------------*- C++ -*----------------------------------*\\
-  Written by tutorials/fluidisedBed/setup_case.py ({args}); edit that script, not this file.
-\\*---------------------------------------------------------------------------*/
-FoamFile
-{{
-    version     2.0;
-    format      ascii;
-    class       {cls};
-    {loc}object      {obj};
-}}
-// * * * * * * * * * * * * * * * * * * * * * * * * * * * * * * * * * * * * * //
-"""
-
-
-def header(args_text, cls, obj, loc=None):
-    loc_line = ('location    "%s";\n    ' % loc) if loc else ""
-    return HEADER.format(args=args_text, cls=cls, obj=obj, loc=loc_line)
-
-
-def fmt(x):
-    return ("%.9g" % x).replace("e-0", "e-")
+WRITER = "tutorials/fluidisedBed/setup_case.py"   # named in the banner of every dictionary
+header = functools.partial(case_setup.foam_header, WRITER)   # header(args_text, cls, obj, location)
+write = case_setup.write_case_file                           # write(case, rel, text)
+fmt = pipe_mesh.fmt
 
 
 def block_mesh_dict(args_text):
-    R = 0.5 * PIPE_DIAMETER
-    n_theta = 4 * N_SQUARE
-    # Area-preserving polygon: the wall is n_theta flat faces; put their vertices on a circle of
-    # radius Rv so the mesh cross-section equals pi R^2 (the DEM cylinder's), not 2.5 % less.
-    Rv = R * math.sqrt(2.0 * math.pi / (n_theta * math.sin(2.0 * math.pi / n_theta)))
-    a = SQUARE_FRACTION * R
-    c = Rv / math.sqrt(2.0)
-    corners = [(a, a), (-a, a), (-a, -a), (a, -a)]
-    outer = [(c, c), (-c, c), (-c, -c), (c, -c)]
-    pts = []
-    for z in (0.0, PIPE_HEIGHT):
-        for (x, y) in corners + outer:
-            pts.append((x, y, z))
-    nc = "(%d %d %d)" % (N_SQUARE, N_SQUARE, N_Z)
-    nr = "(%d %d %d)" % (N_RADIAL, N_SQUARE, N_Z)
-    blocks = [
-        ((2, 3, 0, 1), nc, "centre"),
-        ((3, 7, 4, 0), nr, "east"),
-        ((0, 4, 5, 1), nr, "north"),
-        ((1, 5, 6, 2), nr, "west"),
-        ((2, 6, 7, 3), nr, "south"),
-    ]
-    lines = [header(args_text, "dictionary", "blockMeshDict", "system")]
-    lines.append("// Vertical pipe D = %g m, H = %g m, z up from the inlet at z = 0.\n" % (PIPE_DIAMETER, PIPE_HEIGHT))
-    lines.append("// O-grid: central square (half-side %g m) + four arc blocks; %d cells across,\n" % (a, 2 * N_RADIAL + N_SQUARE))
-    lines.append("// %d around, %d along z. Wall vertices on radius %s m (area-preserving %d-gon\n" % (n_theta, N_Z, fmt(Rv), n_theta))
-    lines.append("// for R = %g m).\n\nscale 1;\n\nvertices\n(\n" % R)
-    for i, p in enumerate(pts):
-        lines.append("    (%s %s %s)  // %d\n" % (fmt(p[0]), fmt(p[1]), fmt(p[2]), i))
-    lines.append(");\n\nblocks\n(\n")
-    for (v, n, name) in blocks:
-        hexv = list(v) + [i + 8 for i in v]
-        lines.append("    hex (%s) %s simpleGrading (1 1 1)  // %s\n" % (" ".join(str(i) for i in hexv), n, name))
-    lines.append(");\n\nedges\n(\n")
-    # outer arcs (through the point on the axis between two corners), bottom and top layer
-    mids_outer = [(0.0, Rv), (-Rv, 0.0), (0.0, -Rv), (Rv, 0.0)]
-    pairs = [(4, 5), (5, 6), (6, 7), (7, 4)]
-    for layer, z in ((0, 0.0), (8, PIPE_HEIGHT)):
-        for (i, j), (mx, my) in zip(pairs, mids_outer):
-            lines.append("    arc %d %d (%s %s %s)\n" % (i + layer, j + layer, fmt(mx), fmt(my), fmt(z)))
-    if INNER_BULGE != 1.0:
-        b = INNER_BULGE * a
-        mids_inner = [(0.0, b), (-b, 0.0), (0.0, -b), (b, 0.0)]
-        pairs_in = [(0, 1), (1, 2), (2, 3), (3, 0)]
-        for layer, z in ((0, 0.0), (8, PIPE_HEIGHT)):
-            for (i, j), (mx, my) in zip(pairs_in, mids_inner):
-                lines.append("    arc %d %d (%s %s %s)\n" % (i + layer, j + layer, fmt(mx), fmt(my), fmt(z)))
-    lines.append(");\n\n")
-
-    def face(v, which):
-        h = list(v) + [i + 8 for i in v]
-        idx = {"zmin": (0, 3, 2, 1), "zmax": (4, 5, 6, 7), "x1max": (1, 2, 6, 5)}[which]
-        return "(%s)" % " ".join(str(h[k]) for k in idx)
-
-    lines.append("boundary\n(\n")
-    for name, typ, which, blks in (("inlet", "patch", "zmin", blocks), ("outlet", "patch", "zmax", blocks),
-                                   ("wall", "wall", "x1max", blocks[1:])):
-        lines.append("    %s\n    {\n        type %s;\n        faces\n        (\n" % (name, typ))
-        for (v, _, bname) in blks:
-            lines.append("            %s  // %s\n" % (face(v, which), bname))
-        lines.append("        );\n    }\n")
-    lines.append(");\n\nmergePatchPairs\n(\n);\n\n"
-                 "// ************************************************************************* //\n")
-    return "".join(lines)
+    """The shared O-grid (../common/pipe_mesh.py) with this case's sizes. They are read at call time:
+    tools/stress_matrix.py sets N_SQUARE, N_RADIAL, N_Z and PIPE_HEIGHT on this module, then calls it.
+    The comment block keeps this case's wording (H) and %g numbers."""
+    return pipe_mesh.block_mesh_dict(0.5 * PIPE_DIAMETER, PIPE_HEIGHT, N_SQUARE, N_RADIAL, N_Z, SQUARE_FRACTION,
+                                     INNER_BULGE, header(args_text, "dictionary", "blockMeshDict", "system"),
+                                     length_label="H =", comment_number=lambda x: "%g" % x)
 
 
 def u_end_for(d):
@@ -194,22 +116,6 @@ writeInterval   %s;
 """ % (fmt(t_end), fmt(write_interval))
 
 
-def decompose_par_dict(args_text, n):
-    return header(args_text, "dictionary", "decomposeParDict", "system") + """
-numberOfSubdomains %d;
-
-method          simple;
-
-simpleCoeffs
-{
-    n           (%d 1 1);
-    delta       0.001;
-}
-
-// ************************************************************************* //
-""" % (n, n)
-
-
 def parameters_lmp(args_text, d, lcase):
     R = 0.5 * PIPE_DIAMETER
     vp = math.pi * d ** 3 / 6.0
@@ -238,14 +144,6 @@ variable lcase       string %s   # liggghts-case/ (Allrun writes its absolute pa
        dump_every, lcase)
 
 
-def write(case, rel, text):
-    path = os.path.join(case, rel)
-    os.makedirs(os.path.dirname(path), exist_ok=True)
-    with open(path, "w") as f:
-        f.write(text)
-    print("setup_case.py: wrote %s" % rel)
-
-
 def main():
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--diameter", type=float, default=2.0, help="particle diameter in mm (default 2)")
@@ -265,13 +163,11 @@ def main():
     t_end = 0.6 if a.short else 2.0
     n_dec = a.np if a.np > 1 else 2
     args_text = "--diameter %g%s" % (a.diameter, " --short" if a.short else "")
-    lcase = os.path.join(ROOT, "liggghts-case")
-    if a.relative_lcase:
-        lcase = os.path.relpath(lcase, os.path.join(case, "DEM"))
+    lcase = case_setup.lcase_path(case, a.relative_lcase)
     write(case, "DEM/parameters.lmp", parameters_lmp(args_text, d, lcase))
     write(case, "CFD/system/blockMeshDict", block_mesh_dict("no parameters"))
     write(case, "CFD/system/runControl", run_control("--short" if a.short else "no --short", t_end, 0.1))
-    write(case, "CFD/system/decomposeParDict", decompose_par_dict("--np %d" % n_dec, n_dec))
+    write(case, "CFD/system/decomposeParDict", case_setup.decompose_par_dict(WRITER, n_dec, "(%d 1 1)" % n_dec))
     write(case, "CFD/0/U", u_field(args_text, d, t_end))
 
 

@@ -19,52 +19,28 @@ max(T_end/2, 8 t_relax) to the end (t_relax = v_t / ((1 - rho_f/rho_p) g) ~ 0.04
 """
 import argparse
 import csv
+import importlib.util
 import json
-import math
 import os
+import pathlib
 import re
 import sys
 
 import numpy as np
 
 HERE = os.path.dirname(os.path.abspath(__file__))
-
-
-def find_repo_root(start):
-    env = os.environ.get("REPO_ROOT")
-    if env:
-        return os.path.abspath(env)
-    d = start
-    while d != os.path.dirname(d):
-        if os.path.isfile(os.path.join(d, "tutorials", "common", "analytic.py")):
-            return d
-        d = os.path.dirname(d)
-    sys.exit("postprocess.py: cannot find tutorials/common/analytic.py above %s; set REPO_ROOT" % start)
-
-
-sys.path.insert(0, os.path.join(find_repo_root(HERE), "tutorials", "common"))
+# The modules the tutorials share are in tutorials/common of the repository: REPO_ROOT's if it is set
+# (Allrun exports it, so that a run folder copied out of the repository finds them), else the nearest
+# one above this script (Python imports a module from the first folder on sys.path that holds it).
+REPO_CANDIDATES = ([os.path.abspath(os.environ["REPO_ROOT"])] if os.environ.get("REPO_ROOT")
+                   else [HERE, *map(str, pathlib.Path(HERE).parents)])
+sys.path[:0] = [os.path.join(d, "tutorials", "common") for d in REPO_CANDIDATES]
+if importlib.util.find_spec("analytic") is None:
+    sys.exit("postprocess.py: cannot find tutorials/common/analytic.py above %s; set REPO_ROOT" % HERE)
 import analytic  # noqa: E402
+from case_readers import read_foam_scalar, read_lmp_variables  # noqa: E402
 
 G = 9.81
-
-
-def read_lmp_variables(path):
-    out = {}
-    with open(path) as f:
-        for line in f:
-            m = re.match(r"\s*variable\s+(\w+)\s+equal\s+([-+0-9.eE]+)", line)
-            if m:
-                out[m.group(1)] = float(m.group(2))
-    return out
-
-
-def read_foam_scalar(path, key):
-    with open(path) as f:
-        text = re.sub(r"//.*", "", f.read())
-    m = re.search(r"^\s*%s\s+(?:\w+\s+)?(?:\[[^\]]*\]\s*)?([-+0-9.eE]+)\s*;" % re.escape(key), text, re.M)
-    if not m:
-        raise ValueError("no '%s' in %s" % (key, path))
-    return float(m.group(1))
 
 
 def last_execution_time(log_path):

@@ -12,52 +12,21 @@ Rewrites, deterministically from the arguments:
 The committed files are those of `setup_case.py --np 2 --relative-lcase`.
 """
 import argparse
+import importlib.util
 import os
+import pathlib
 import re
 import sys
 
 HERE = os.path.dirname(os.path.abspath(__file__))
+# The modules the tutorials share are in tutorials/common of the repository: REPO_ROOT's if it is set
+# (Allrun exports it, so that a run folder copied out of the repository finds them), else the nearest
+# one above this script (Python imports a module from the first folder on sys.path that holds it).
+REPO_CANDIDATES = ([os.path.abspath(os.environ["REPO_ROOT"])] if os.environ.get("REPO_ROOT")
+                   else [HERE, *map(str, pathlib.Path(HERE).parents)])
+sys.path[:0] = [os.path.join(d, "tutorials", "common") for d in REPO_CANDIDATES]
 
-
-def find_repo_root(start):
-    env = os.environ.get("REPO_ROOT")
-    if env:
-        return os.path.abspath(env)
-    d = start
-    while d != os.path.dirname(d):
-        if os.path.isdir(os.path.join(d, "liggghts-case")) and os.path.isdir(os.path.join(d, "tutorials")):
-            return d
-        d = os.path.dirname(d)
-    sys.exit("setup_case.py: cannot find the repository root (a folder holding liggghts-case/ and "
-             "tutorials/); set REPO_ROOT")
-
-
-DECOMPOSE = """/*--------------------------------*- C++ -*----------------------------------*\\
-  Written by tutorials/settlingSphere/setup_case.py (--np %d); edit that script, not this file.
-\\*---------------------------------------------------------------------------*/
-FoamFile
-{
-    version     2.0;
-    format      ascii;
-    class       dictionary;
-    location    "system";
-    object      decomposeParDict;
-}
-// * * * * * * * * * * * * * * * * * * * * * * * * * * * * * * * * * * * * * //
-
-numberOfSubdomains %d;
-
-method          simple;
-
-simpleCoeffs
-{
-    n           (1 1 %d);
-    delta       0.001;
-}
-
-// ************************************************************************* //
-"""
-
+WRITER = "tutorials/settlingSphere/setup_case.py"   # named in the banner of decomposeParDict
 LCASE_COMMENT = "# liggghts-case/ (Allrun writes its absolute path: a copied case still finds it)"
 
 
@@ -71,12 +40,15 @@ def main():
     if a.np < 1:
         sys.exit("setup_case.py: --np must be >= 1")
     case = os.path.abspath(a.case)
-    root = find_repo_root(HERE)
-    lcase = os.path.join(root, "liggghts-case")
-    if not os.path.isfile(os.path.join(lcase, "header.lmp")):
-        sys.exit("setup_case.py: %s/header.lmp not found" % lcase)
-    if a.relative_lcase:
-        lcase = os.path.relpath(lcase, os.path.join(case, "DEM"))
+    # Imported only now, so that --help and the argument checks above work without a repository.
+    if importlib.util.find_spec("case_setup") is None:
+        sys.exit("setup_case.py: cannot find the repository root (a folder holding liggghts-case/ and "
+                 "tutorials/); set REPO_ROOT")
+    import case_setup
+
+    if not os.path.isfile(os.path.join(case_setup.LIGGGHTS_CASE, "header.lmp")):
+        sys.exit("setup_case.py: %s/header.lmp not found" % case_setup.LIGGGHTS_CASE)
+    lcase = case_setup.lcase_path(case, a.relative_lcase)
 
     params = os.path.join(case, "DEM", "parameters.lmp")
     with open(params) as f:
@@ -91,7 +63,7 @@ def main():
 
     n_dec = a.np if a.np > 1 else 2
     with open(os.path.join(case, "CFD", "system", "decomposeParDict"), "w") as f:
-        f.write(DECOMPOSE % (n_dec, n_dec, n_dec))
+        f.write(case_setup.decompose_par_dict(WRITER, n_dec, "(1 1 %d)" % n_dec))
     print("setup_case.py: wrote CFD/system/decomposeParDict (%d subdomains)" % n_dec)
 
 
