@@ -119,9 +119,10 @@ pub fn exchange_fields(
             // No drag and no explicit force in the cell (most cells of most scenes): the values
             // the divisions below give, without their seven divisions. The sums started at +0
             // and a sum never becomes -0, so k_sum is +0 (0 / V_c = +0) and the explicit sum is
-            // +0 (-(+0) / V_c = -0).
-            ksl[c] = 0.0;
-            us[c] = [0.0; 3];
+            // +0 (-(+0) / V_c = -0). Ksl and Us already hold those +0 (each k_d v_p is 0 v_p =
+            // +-0; a velocity of a view assembled without its checks that is not finite makes
+            // it NaN, and the totals check below returns the error), so only the explicit
+            // source is written, which spares the stores to the other two fields.
             explicit_source[c] = [-0.0; 3];
             continue;
         }
@@ -324,6 +325,35 @@ mod tests {
             .filter(|&c| cells.contains(&(c as i32)) && k_sum[c] == 0.0)
             .count();
         assert!(empty > 150 && no_drag > 0, "{empty} {no_drag}");
+    }
+
+    /// A view assembled without its checks may carry an infinite velocity: with zero drag its
+    /// k_d v_p is NaN in a cell that skips the divisions, and the call fails instead of
+    /// leaving that NaN for the fluid solver.
+    #[test]
+    fn an_infinite_velocity_without_drag_is_an_error() {
+        let centres = [[0.0; 3]; 2];
+        let mesh = MeshView::new(&centres, &[1.0, 1.0]).unwrap();
+        let vel = [[f64::INFINITY, 0.0, 0.0], [1.0; 3]];
+        let p = ParticleView {
+            positions: &[[0.0; 3]; 2],
+            velocities: &vel,
+            radii: &[0.1; 2],
+            cells: &[0, 1],
+        };
+        let (mut ksl, mut us, mut ex) = ([9.0; 2], [[9.0; 3]; 2], [[9.0; 3]; 2]);
+        let (k, fe) = ([0.0, 2.0], [[0.0; 3]; 2]);
+        let result = exchange_fields(&p, &mesh, &k, &fe, &mut ksl, &mut us, &mut ex);
+        assert!(
+            matches!(
+                result,
+                Err(CouplingError::NonFinite {
+                    what: "exchange totals",
+                    ..
+                })
+            ),
+            "{result:?}"
+        );
     }
 
     /// An overflow names the first bad cell of the first bad field, in the order ksl, us,
