@@ -40,7 +40,7 @@ use coupling_core::{
     CentreVoidage, DiffusionForm, DiffusionVoidage, DividedVoidage, ErgunWenYu, FluidAtParticles,
     FluidProperties, ForceModel, ForceOutputs, ParticleView, SizeWeighted,
 };
-use criterion::{BenchmarkId, Criterion, Throughput};
+use criterion::{BatchSize, BenchmarkId, Criterion, Throughput};
 
 /// Cell edge, m.
 const H: f64 = 5e-3;
@@ -966,6 +966,34 @@ fn coarse_size_weighted(c: &mut Criterion) {
             });
         });
     }
+    // As in a coupling step: each search right after the diffusion voidage of the same scene
+    // (not timed), which leaves the centres and the fields out of the L2 cache.
+    use coupling_core::voidage::{DiffusionMesh, ProcessorFaces, SerialHalo};
+    let topology = mesh.topology();
+    let dmesh = DiffusionMesh::new(&topology, &ProcessorFaces::default()).unwrap();
+    let mut voidage =
+        DiffusionVoidage::new(0.01, 1.5, 0.2, 1, DiffusionForm::Conservative).unwrap();
+    let (mut alpha, mut pa) = (vec![0.0; mesh.n_cells()], vec![0.0; cl.len()]);
+    group.bench_function(BenchmarkId::from_parameter("after_voidage"), |b| {
+        b.iter_batched(
+            || {
+                voidage
+                    .compute_on(&p, &dmesh, &mut SerialHalo, &mut alpha, &mut pa)
+                    .unwrap();
+            },
+            |()| {
+                SizeWeighted::interpolate_vectors(
+                    &p,
+                    &index,
+                    &[&f.u, &f.grad_p],
+                    &mut [&mut u, &mut g],
+                )
+                .unwrap();
+                black_box((&u, &g));
+            },
+            BatchSize::PerIteration,
+        );
+    });
     group.finish();
 }
 
