@@ -787,6 +787,38 @@ fn grid_sweep(c: &mut Criterion) {
             b.iter(|| black_box(pcm.compute(&p, &view, &mut alpha, &mut pa).unwrap()));
         });
     }
+    // A bed: the first half of the particles moved into the lower half of the box (the same
+    // solid fraction there, a freeboard above), so Gamma is 1 in the bed and its reach and
+    // 0.001 above it, and the sub-steps take the general grid loop. `centre` on the same
+    // particles is its reference.
+    {
+        let mut bed = Cloud::default();
+        for i in 0..cl.len() / 2 {
+            let [x, y, z] = cl.positions[i];
+            let x = [x, y, 0.5 * z];
+            bed.push(x, cl.velocities[i], cl.radii[i], mesh.locate(x));
+        }
+        let bed_view = bed.view();
+        let view = mesh.view();
+        let pcm = CentreVoidage::new(0.01).unwrap();
+        let dmesh = DiffusionMesh::new(&mesh.topology(), &ProcessorFaces::default()).unwrap();
+        let mut model =
+            DiffusionVoidage::new(0.01, 1.5, 0.2, 1, DiffusionForm::Conservative).unwrap();
+        let mut alpha = vec![0.0; mesh.n_cells()];
+        let mut pa = vec![0.0; bed.len()];
+        g.bench_function(BenchmarkId::from_parameter("bed_centre"), |b| {
+            b.iter(|| black_box(pcm.compute(&bed_view, &view, &mut alpha, &mut pa).unwrap()));
+        });
+        g.bench_function(BenchmarkId::from_parameter("bed_conservative"), |b| {
+            b.iter(|| {
+                black_box(
+                    model
+                        .compute_on(&bed_view, &dmesh, &mut SerialHalo, &mut alpha, &mut pa)
+                        .unwrap(),
+                )
+            });
+        });
+    }
     let cases = [
         ("grid", mesh.topology(), DiffusionForm::Paper),
         ("grid_general", unequal, DiffusionForm::Conservative),
