@@ -301,6 +301,12 @@ impl DiffusionScratch {
         self.grid.uniform_sweeps()
     }
 
+    /// How many calls took the grid's plane-wise sweep (tests).
+    #[cfg(test)]
+    pub(crate) fn plane_sweeps(&self) -> u64 {
+        self.grid.plane_sweeps()
+    }
+
     /// A bound on |entry| of the last composed field (`UnitResponses::last_bound`).
     pub(crate) fn composed_bound(&self) -> f64 {
         self.responses.last_bound()
@@ -1792,17 +1798,112 @@ mod tests {
                 }
             }
             assert_eq!(scratch.uniform_sweeps(), if uniform { 5 } else { 0 });
-            // One cell of Gamma 1e-3, the conductances updated around it: the general sweep.
+            // One cell of Gamma 1e-3, the conductances updated around it: the general sweep,
+            // or with `conservative` the plane-wise one where a plane away from that cell's
+            // keeps one conductance (not with two planes, both touching it), which equals the
+            // face sweep to round-off.
             let mut gamma = ones.clone();
             gamma[n / 2] = 1e-3;
             let mut updated = component(1);
             sweep(Some(mesh.adjacency()), &gamma, &mut updated, &mut scratch);
             let mut faces = component(1);
             sweep(None, &gamma, &mut faces, &mut DiffusionScratch::new());
+            let planes = uniform && form == DiffusionForm::Conservative && m.dims[2] > 2;
+            let largest = faces.iter().fold(0.0_f64, |a, v| a.max(v.abs()));
             for (f, u) in faces.iter().zip(&updated) {
-                assert_eq!(f.to_bits(), u.to_bits(), "{label}, Gamma changed");
+                if planes {
+                    assert!((f - u).abs() <= 1e-14 * largest, "{label}, Gamma changed");
+                } else {
+                    assert_eq!(f.to_bits(), u.to_bits(), "{label}, Gamma changed");
+                }
             }
             assert_eq!(scratch.uniform_sweeps(), if uniform { 5 } else { 0 });
+            assert_eq!(scratch.plane_sweeps(), u64::from(planes), "{label}");
+        }
+    }
+
+    /// A bed in a box: Gamma 1 in the lower planes, 1e-3 in the upper ones and in one cell of
+    /// the bed. The planes of one conductance take the uniform update and the others (about
+    /// the jump and the odd cell) the general one; one and four components equal the face
+    /// sweep to round-off, conserve the volume and stay non-negative. The test fails when a
+    /// plane of several conductances is taken as uniform (the classification ignores the z
+    /// faces below a plane), or when a general plane reads a neighbour off by one row.
+    #[test]
+    fn plane_sweep_equals_the_face_sweep_to_round_off() {
+        use super::super::halo::DiffusionMesh;
+        let mut rng = crate::test_util::SplitMix64::new(41);
+        for m in [BoxMesh::new(9, 7, 10, 0.01), BoxMesh::new(2, 3, 4, 0.01)] {
+            let [nx, ny, nz] = m.dims;
+            let topo = m.topology();
+            let n = m.volumes.len();
+            let mesh = DiffusionMesh::new(&topo, &ProcessorFaces::default()).unwrap();
+            let mut gamma: Vec<f64> = (0..n)
+                .map(|c| if c / (nx * ny) < nz / 2 { 1.0 } else { 1e-3 })
+                .collect();
+            gamma[nx * ny + nx + 1] = 1e-3;
+            let start: Vec<[f64; 4]> = (0..n)
+                .map(|_| [rng.unit(), rng.unit() * 3.0, 0.5, rng.unit() * 1e-9])
+                .collect();
+            let component = |j: usize| start.iter().map(|e| e[j]).collect::<Vec<f64>>();
+            let mut scratch = DiffusionScratch::new();
+            let plan = plan_diffusion(
+                &topo,
+                &ProcessorFaces::default(),
+                Some(mesh.adjacency()),
+                &mut SerialHalo,
+                &gamma,
+                None,
+                DiffusionForm::Conservative,
+                3e-4,
+                1,
+                &component(0),
+                &mut scratch,
+            )
+            .unwrap();
+            assert!(!plan.local && !plan.composed && plan.steps > 3);
+            let mut four = start.clone();
+            run_diffusion(
+                &ProcessorFaces::default(),
+                Some(mesh.adjacency()),
+                &mut SerialHalo,
+                &gamma,
+                plan,
+                &mut four,
+                &mut scratch,
+            );
+            assert_eq!((scratch.plane_sweeps(), scratch.uniform_sweeps()), (1, 0));
+            for j in 0..4 {
+                let mut faces = component(j);
+                diffuse(
+                    &topo,
+                    &ProcessorFaces::default(),
+                    None,
+                    &mut SerialHalo,
+                    &gamma,
+                    None,
+                    DiffusionForm::Conservative,
+                    3e-4,
+                    1,
+                    &mut faces,
+                    &mut DiffusionScratch::new(),
+                )
+                .unwrap();
+                let largest = faces.iter().fold(0.0_f64, |a, v| a.max(v.abs()));
+                let (before, after) = (
+                    total(&component(j), &m.volumes),
+                    total(&four.iter().map(|e| e[j]).collect::<Vec<_>>(), &m.volumes),
+                );
+                assert!((after - before).abs() <= 1e-13 * before, "{:?} {j}", m.dims);
+                for (c, f) in faces.iter().enumerate() {
+                    let g = four[c][j];
+                    assert!(g >= 0.0);
+                    assert!(
+                        (f - g).abs() <= 1e-14 * largest,
+                        "{:?}, component {j}, cell {c}: {f} vs {g}",
+                        m.dims
+                    );
+                }
+            }
         }
     }
 

@@ -25,7 +25,10 @@
 //! grid whose faces all have one conductance and whose cells all have one dtau / V_c (equal
 //! cells, Gamma the same everywhere; with `paper`, whose conductances are the mesh's, Gamma
 //! must also be the same in every cell) it takes both as constants and walls the grid with
-//! ghost cells, which equals the face sweep to round-off rather than to the bit.
+//! ghost cells, which equals the face sweep to round-off rather than to the bit. Its
+//! plane-wise form ([`GridScratch::plane_substeps`], serial `conservative`, equal cells) does
+//! the same for each z plane whose faces have one conductance (the planes of a bed and those
+//! of its freeboard), and the general update in the other planes.
 
 use super::smoothing::{grow, MeshTopology};
 
@@ -158,6 +161,17 @@ pub(crate) struct GridScratch {
     walled: [Vec<f64>; 2],
     /// Calls swept by [`GridScratch::uniform_substeps`] (tests).
     uniform_sweeps: u64,
+    /// Per z plane, its one conductance when every internal face of its cells has it, for
+    /// [`GridScratch::plane_substeps`]; made from the conductances of `plane_kinds_of`.
+    plane_conductance: Vec<Option<f64>>,
+    /// The conductances laid out as the walled grid (`walled_conductance[a][w]`: the face from
+    /// walled cell w to w + s_a, 0 at the ghosts), for the general planes of
+    /// [`GridScratch::plane_substeps`], whose loop then runs as the uniform one does.
+    walled_conductance: [Vec<f64>; 3],
+    /// The `conductance_of` that `plane_conductance` and `walled_conductance` were made for.
+    plane_kinds_of: Option<(u64, u64)>,
+    /// Calls swept by [`GridScratch::plane_substeps`] (tests).
+    plane_sweeps: u64,
     /// Cell-order values of the processor cells for the uniform sweep of a decomposed rank.
     processor_view: Vec<f64>,
     /// Per processor cell: its index, its place in the walled grid and the ghosts it faces.
@@ -223,6 +237,12 @@ impl GridScratch {
         self.uniform_sweeps
     }
 
+    /// How many calls took the plane-wise sweep (tests).
+    #[cfg(test)]
+    pub(crate) fn plane_sweeps(&self) -> u64 {
+        self.plane_sweeps
+    }
+
     /// `steps` explicit sub-steps over the whole grid of a serial mesh: field_c += dtau / V_c
     /// sum_f k_f (s_other - s_c), with s = Gamma a (`gamma`) or a, summed in the face sweep's
     /// order (module doc). `set_conductances` must have been called for this operator.
@@ -262,6 +282,13 @@ impl GridScratch {
         {
             self.uniform_substeps(grid, k * s * g, field, steps);
             return;
+        }
+        if let (None, Some(s)) = (gamma, uniform_step_over_volume.filter(|_| three_axes(grid))) {
+            self.classify_planes(grid);
+            if self.plane_conductance.iter().any(Option::is_some) {
+                self.plane_substeps(grid, s, field, steps);
+                return;
+            }
         }
         let n = field.len();
         let step_over_volume = &step_over_volume[..n];
@@ -397,10 +424,79 @@ impl GridScratch {
     /// The one face conductance k and the one dtau / V_c = s of a three-axis grid, when the
     /// uniform sweep may take them as constants.
     fn uniform(&self, grid: &TensorGrid, step_over_volume: Option<f64>) -> Option<(f64, f64)> {
-        let three_axes = grid.strides[1] != 0 && grid.strides[2] != 0;
         self.uniform_conductance
             .zip(step_over_volume)
-            .filter(|_| three_axes)
+            .filter(|_| three_axes(grid))
+    }
+
+    /// Finds, for each z plane, whether every internal face of its cells (the x and y faces in
+    /// the plane, the z faces on both sides) has one conductance, unless that is known for the
+    /// conductances held. Each check is a pass over contiguous runs of the laid conductances
+    /// (the x faces a row at a time: the last cell of a row has none).
+    fn classify_planes(&mut self, grid: &TensorGrid) {
+        if self.plane_kinds_of.is_some() && self.plane_kinds_of == self.conductance_of {
+            return;
+        }
+        let [ex, ey, ez] = grid.extents;
+        let (pad, cz) = (grid.pad(), ex * ey);
+        let [kx, ky, kz] = &self.conductance;
+        let all = |run: &[f64], k0: f64| run.iter().fold(true, |same, &k| same & (k == k0));
+        self.plane_conductance.clear();
+        for z in 0..ez {
+            let first = pad + cz * z;
+            let k0 = kx[first];
+            let mut same = (0..ey).all(|y| all(&kx[first + ex * y..first + ex * y + ex - 1], k0))
+                && all(&ky[first..first + ex * (ey - 1)], k0);
+            if z + 1 < ez {
+                same &= all(&kz[first..first + cz], k0);
+            }
+            if z > 0 {
+                same &= all(&kz[first - cz..first], k0);
+            }
+            self.plane_conductance.push(Some(k0).filter(|_| same));
+        }
+        let (sy, sz) = (ex + 2, (ex + 2) * (ey + 2));
+        for (walled, laid) in self.walled_conductance.iter_mut().zip(&self.conductance) {
+            walled.clear();
+            walled.resize(sz * (ez + 2), 0.0);
+            for (row, values) in laid[pad..pad + cz * ez].chunks_exact(ex).enumerate() {
+                let first = 1 + sy * (row % ey + 1) + sz * (row / ey + 1);
+                walled[first..first + ex].copy_from_slice(values);
+            }
+        }
+        self.plane_kinds_of = self.conductance_of;
+    }
+
+    /// `steps` sub-steps of `conservative` on a three-axis grid whose cells all have one
+    /// dtau / V = `s` and some of whose z planes have one conductance each (a bed: Gamma 1 in
+    /// the planes of the bed, 0.001 in those of the freeboard, several values only about the
+    /// regions' edge). On the walled grid of [`GridScratch::uniform_substeps`], each plane of one
+    /// conductance k takes the uniform update with k s, and each other plane the general one,
+    /// a_c + s sum_f k_f (a_other - a_c) over its faces in the face sweep's order from the laid
+    /// conductances (a wall's ghost holds a_c and its conductance is 0: a +0 term, as the
+    /// padded sweep's). So the planes of the second kind give the general sweep's bits from the
+    /// same values, and the field equals the face sweep to round-off.
+    fn plane_substeps<const N: usize>(
+        &mut self,
+        grid: &TensorGrid,
+        s: f64,
+        field: &mut [[f64; N]],
+        steps: usize,
+    ) {
+        let extents = grid.extents;
+        self.walled_in(extents, field);
+        let (kinds, conductance) = (&self.plane_conductance, &self.walled_conductance);
+        walled_substeps::<N>(
+            &mut self.walled,
+            extents,
+            steps,
+            |source, out, z| match kinds[z - 1] {
+                Some(k) => uniform_plane(source, out, extents, z, k * s),
+                None => general_plane(source, out, conductance, extents, z, s),
+            },
+        );
+        self.walled_out(extents, field);
+        self.plane_sweeps += 1;
     }
 
     /// `steps` sub-steps of `conservative` (or of `paper` with one Gamma everywhere, taken into
@@ -434,14 +530,11 @@ impl GridScratch {
     ) {
         let extents = grid.extents;
         self.walled_in(extents, field);
-        let [current, next] = &mut self.walled;
-        for _ in 0..steps {
-            let out = next.as_chunks_mut::<N>().0;
-            uniform_sub_step(current.as_chunks::<N>().0, out, extents, ks);
-            mirror_ends(out, extents);
-            std::mem::swap(current, next);
-        }
+        walled_substeps::<N>(&mut self.walled, extents, steps, |source, out, z| {
+            uniform_plane(source, out, extents, z, ks);
+        });
         self.walled_out(extents, field);
+        self.uniform_sweeps += 1;
     }
 
     /// [`GridScratch::uniform_substeps`] on a rank of a decomposed mesh whose internal faces all
@@ -518,6 +611,7 @@ impl GridScratch {
             std::mem::swap(current, next);
         }
         self.walled_out(extents, field);
+        self.uniform_sweeps += 1;
     }
 
     /// Grows the two walled buffers to `extents` and `N` components and lays `field` into the
@@ -550,7 +644,6 @@ impl GridScratch {
             let first = 1 + sy * (row % ey + 1) + sz * (row / ey + 1);
             values.copy_from_slice(&end[first..first + ex]);
         }
-        self.uniform_sweeps += 1;
     }
 
     /// The field in `source` and `next` sized alike, for the sweeps that keep the field in
@@ -606,28 +699,112 @@ fn uniform_sub_step<const N: usize>(
     extents: [usize; 3],
     ks: f64,
 ) {
-    let [ex, ey, ez] = extents;
+    for z in 1..=extents[2] {
+        uniform_plane(source, out, extents, z, ks);
+        mirror_plane(out, z, extents);
+    }
+}
+
+/// `steps` sub-steps from the walled grid `walled[0]` (where they also end): each makes every
+/// plane z of the other buffer with `plane(source, out, z)`, mirrors that plane's ghosts while
+/// it is in the cache, then the two z ghost planes.
+fn walled_substeps<const N: usize>(
+    walled: &mut [Vec<f64>; 2],
+    extents: [usize; 3],
+    steps: usize,
+    mut plane: impl FnMut(&[[f64; N]], &mut [[f64; N]], usize),
+) {
+    let [current, next] = walled;
+    for _ in 0..steps {
+        let (source, out) = (current.as_chunks::<N>().0, next.as_chunks_mut::<N>().0);
+        for z in 1..=extents[2] {
+            plane(source, out, z);
+            mirror_plane(out, z, extents);
+        }
+        mirror_ends(out, extents);
+        std::mem::swap(current, next);
+    }
+}
+
+/// Plane `z` (1 to n_z in the walled grid) of [`uniform_sub_step`]: a_c (1 - 6 k s) + k s
+/// sum_f a_other for its cells, and values for its x ghosts that the mirror then replaces.
+#[inline]
+fn uniform_plane<const N: usize>(
+    source: &[[f64; N]],
+    out: &mut [[f64; N]],
+    [ex, ey, _]: [usize; 3],
+    z: usize,
+    ks: f64,
+) {
     let (sy, sz) = (ex + 2, (ex + 2) * (ey + 2));
     let span = ex + sy * (ey - 1);
     let keep = 1.0 - 6.0 * ks;
-    for z in 1..=ez {
-        let first = 1 + sy + sz * z;
-        let at = |offset: usize| &source[offset..offset + span];
-        let (lower_z, lower_y) = (at(first - sz), at(first - sy));
-        let (upper_y, upper_z) = (at(first + sy), at(first + sz));
-        let along_x = &source[first - 1..first + span + 1];
-        let plane = &mut out[first..first + span];
-        for (c, a) in plane.iter_mut().enumerate() {
-            let own = along_x[c + 1];
+    let first = 1 + sy + sz * z;
+    let at = |offset: usize| &source[offset..offset + span];
+    let (lower_z, lower_y) = (at(first - sz), at(first - sy));
+    let (upper_y, upper_z) = (at(first + sy), at(first + sz));
+    let along_x = &source[first - 1..first + span + 1];
+    let plane = &mut out[first..first + span];
+    for (c, a) in plane.iter_mut().enumerate() {
+        let own = along_x[c + 1];
+        for j in 0..N {
+            let neighbours = (lower_z[c][j] + upper_z[c][j])
+                + (lower_y[c][j] + upper_y[c][j])
+                + (along_x[c][j] + along_x[c + 2][j]);
+            a[j] = keep * own[j] + ks * neighbours;
+        }
+    }
+}
+
+/// Plane `z` (1 to n_z in the walled grid) of a general sub-step on the walled grid: a_c +
+/// s sum_f k_f (a_other - a_c), the faces in the face sweep's order (-z, -y, -x, +x, +y, +z),
+/// with the conductances laid out as the grid (`conductance[a][w]`, the face from w to w + s_a;
+/// 0 at a wall, whose ghost then adds +0 as the padding does in [`sum_rates`]): [`sum_rates`]'
+/// bits. One loop over the plane's cells and the x ghosts between its rows, as
+/// [`uniform_plane`]; the mirror replaces the ghosts' values.
+fn general_plane<const N: usize>(
+    source: &[[f64; N]],
+    out: &mut [[f64; N]],
+    [kx, ky, kz]: &[Vec<f64>; 3],
+    [ex, ey, _]: [usize; 3],
+    z: usize,
+    s: f64,
+) {
+    let (sy, sz) = (ex + 2, (ex + 2) * (ey + 2));
+    let span = ex + sy * (ey - 1);
+    let first = 1 + sy + sz * z;
+    let at = |offset: usize| &source[offset..offset + span];
+    let (lower_z, lower_y) = (at(first - sz), at(first - sy));
+    let (upper_y, upper_z) = (at(first + sy), at(first + sz));
+    let along_x = &source[first - 1..first + span + 1];
+    let (k_lower_z, k_lower_y) = (&kz[first - sz..][..span], &ky[first - sy..][..span]);
+    let (k_upper_y, k_upper_z) = (&ky[first..][..span], &kz[first..][..span]);
+    let k_along_x = &kx[first - 1..first + span];
+    let plane = &mut out[first..first + span];
+    for (c, a) in plane.iter_mut().enumerate() {
+        let own = along_x[c + 1];
+        let mut r = [0.0; N];
+        for (kf, across) in [
+            (k_lower_z[c], lower_z[c]),
+            (k_lower_y[c], lower_y[c]),
+            (k_along_x[c], along_x[c]),
+            (k_along_x[c + 1], along_x[c + 2]),
+            (k_upper_y[c], upper_y[c]),
+            (k_upper_z[c], upper_z[c]),
+        ] {
             for j in 0..N {
-                let neighbours = (lower_z[c][j] + upper_z[c][j])
-                    + (lower_y[c][j] + upper_y[c][j])
-                    + (along_x[c][j] + along_x[c + 2][j]);
-                a[j] = keep * own[j] + ks * neighbours;
+                r[j] += kf * (across[j] - own[j]);
             }
         }
-        mirror_plane(out, z, extents);
+        for j in 0..N {
+            a[j] = own[j] + r[j] * s;
+        }
     }
+}
+
+/// `true` for a grid with three axes (the walled sweeps' condition).
+fn three_axes(grid: &TensorGrid) -> bool {
+    grid.strides[1] != 0 && grid.strides[2] != 0
 }
 
 /// Sets the ghost cells of plane `z` of a walled grid (`extents` cells inside a layer of
