@@ -818,6 +818,24 @@ fn grid_sweep(c: &mut Criterion) {
                 )
             });
         });
+        // The bed as one rank of a decomposed box, as `grid_conservative_rank` below.
+        let (cells, coefficient) = last_x_plane(&mesh);
+        let processor = ProcessorFaces {
+            cells: &cells,
+            coefficient: &coefficient,
+        };
+        let rank = DiffusionMesh::new(&mesh.topology(), &processor).unwrap();
+        let mut model =
+            DiffusionVoidage::new(0.01, 1.5, 0.2, 1, DiffusionForm::Conservative).unwrap();
+        g.bench_function(BenchmarkId::from_parameter("bed_conservative_rank"), |b| {
+            b.iter(|| {
+                black_box(
+                    model
+                        .compute_on(&bed_view, &rank, &mut FixedRemote, &mut alpha, &mut pa)
+                        .unwrap(),
+                )
+            });
+        });
     }
     let cases = [
         ("grid", mesh.topology(), DiffusionForm::Paper),
@@ -848,11 +866,7 @@ fn grid_sweep(c: &mut Criterion) {
         // The same scene as one rank of a decomposed box: processor faces on the x = 31 plane
         // (961, every cell of the last layer), the other side's values fixed (one rank, no MPI).
         if form == DiffusionForm::Conservative && id.starts_with("grid") {
-            let cells: Vec<i32> = (0..mesh.n_cells())
-                .filter(|&c| c % 31 == 30)
-                .map(|c| c as i32)
-                .collect();
-            let coefficient = vec![H; cells.len()];
+            let (cells, coefficient) = last_x_plane(&mesh);
             let processor = ProcessorFaces {
                 cells: &cells,
                 coefficient: &coefficient,
@@ -909,6 +923,17 @@ fn grid_sweep(c: &mut Criterion) {
         }
     }
     g.finish();
+}
+
+/// Processor faces on the x = 31 plane of the 31^3 grid_sweep box (961, every cell of its
+/// last layer), with the coefficient of a cubic cell.
+fn last_x_plane(mesh: &BoxMesh) -> (Vec<i32>, Vec<f64>) {
+    let cells: Vec<i32> = (0..mesh.n_cells())
+        .filter(|&c| c % 31 == 30)
+        .map(|c| c as i32)
+        .collect();
+    let coefficient = vec![H; cells.len()];
+    (cells, coefficient)
 }
 
 /// A one-rank stand-in for the other side of processor faces: fixed remote values, the rank's

@@ -1911,7 +1911,8 @@ mod tests {
     /// too: the processor faces (on the +x side and the -z side, so that the cells of the edge
     /// between them have two) add their fluxes after the internal sums, and the field, one and
     /// four components, equals the face sweep with the same processor faces to round-off. A
-    /// ghost the processor cells face left stale makes it fail.
+    /// ghost the processor cells face left stale makes it fail. A bed on that rank (Gamma 1 in
+    /// the lower planes, 1e-3 above) takes the plane-wise sweep, to round-off too.
     #[test]
     fn uniform_sweep_with_processor_faces_equals_the_face_sweep() {
         use super::super::halo::DiffusionMesh;
@@ -1929,57 +1930,65 @@ mod tests {
             .map(|_| [rng.unit(), rng.unit() * 2.0, 0.5, rng.range(-1.0, 1.0)])
             .collect();
         let support: Vec<f64> = start.iter().map(|e| e[0] + 1.0).collect();
-        let mut scratch = DiffusionScratch::new();
-        let plan = plan_diffusion(
-            &topo,
-            &processor,
-            Some(mesh.adjacency()),
-            &mut FixedHalo,
-            &ones,
-            None,
-            DiffusionForm::Conservative,
-            3e-4,
-            1,
-            &support,
-            &mut scratch,
-        )
-        .unwrap();
-        assert!(!plan.local && !plan.composed && plan.steps > 3);
-        let mut four = start.clone();
-        run_diffusion(
-            &processor,
-            Some(mesh.adjacency()),
-            &mut FixedHalo,
-            &ones,
-            plan,
-            &mut four,
-            &mut scratch,
-        );
-        assert_eq!(scratch.uniform_sweeps(), 1);
-        assert!(scratch.rate.iter().all(|&r| r == 0.0));
-        for j in [0, 1, 2, 3] {
-            let mut faces: Vec<f64> = start.iter().map(|e| e[j]).collect();
-            diffuse(
+        let bed: Vec<f64> = (0..n)
+            .map(|c| if c / (9 * 7) < 3 { 1.0 } else { 1e-3 })
+            .collect();
+        for (gamma, planes) in [(&ones, false), (&bed, true)] {
+            let mut scratch = DiffusionScratch::new();
+            let plan = plan_diffusion(
                 &topo,
                 &processor,
-                None,
+                Some(mesh.adjacency()),
                 &mut FixedHalo,
-                &ones,
+                gamma,
                 None,
                 DiffusionForm::Conservative,
                 3e-4,
                 1,
-                &mut faces,
-                &mut DiffusionScratch::new(),
+                &support,
+                &mut scratch,
             )
             .unwrap();
-            let largest = faces.iter().fold(0.0_f64, |a, v| a.max(v.abs()));
-            for (c, (f, g)) in faces.iter().zip(&four).enumerate() {
-                assert!(
-                    (f - g[j]).abs() <= 1e-14 * largest,
-                    "component {j}, cell {c}: {f} vs {}",
-                    g[j]
-                );
+            assert!(!plan.local && !plan.composed && plan.steps > 3);
+            let mut four = start.clone();
+            run_diffusion(
+                &processor,
+                Some(mesh.adjacency()),
+                &mut FixedHalo,
+                gamma,
+                plan,
+                &mut four,
+                &mut scratch,
+            );
+            assert_eq!(
+                (scratch.uniform_sweeps(), scratch.plane_sweeps()),
+                if planes { (0, 1) } else { (1, 0) }
+            );
+            assert!(scratch.rate.iter().all(|&r| r == 0.0));
+            for j in [0, 1, 2, 3] {
+                let mut faces: Vec<f64> = start.iter().map(|e| e[j]).collect();
+                diffuse(
+                    &topo,
+                    &processor,
+                    None,
+                    &mut FixedHalo,
+                    gamma,
+                    None,
+                    DiffusionForm::Conservative,
+                    3e-4,
+                    1,
+                    &mut faces,
+                    &mut DiffusionScratch::new(),
+                )
+                .unwrap();
+                let largest = faces.iter().fold(0.0_f64, |a, v| a.max(v.abs()));
+                for (c, (f, g)) in faces.iter().zip(&four).enumerate() {
+                    assert!(
+                        (f - g[j]).abs() <= 1e-14 * largest,
+                        "component {j}, cell {c}: {f} vs {}",
+                        g[j]
+                    );
+                }
             }
         }
     }

@@ -26,9 +26,10 @@
 //! cells, Gamma the same everywhere; with `paper`, whose conductances are the mesh's, Gamma
 //! must also be the same in every cell) it takes both as constants and walls the grid with
 //! ghost cells, which equals the face sweep to round-off rather than to the bit. Its
-//! plane-wise form ([`GridScratch::plane_substeps`], serial `conservative`, equal cells) does
-//! the same for each z plane whose faces have one conductance (the planes of a bed and those
-//! of its freeboard), and the general update in the other planes.
+//! plane-wise form ([`GridScratch::plane_substeps`], `conservative`, equal cells, serial or on
+//! a rank of a decomposed box) does the same for each z plane whose faces have one conductance
+//! (the planes of a bed and those of its freeboard), and the general update in the other
+//! planes.
 
 use super::smoothing::{grow, MeshTopology};
 
@@ -342,7 +343,7 @@ impl GridScratch {
     /// [`GridScratch::substeps`]: the face sweep's bits without a copy per sub-step.
     ///
     /// With one conductance on every internal face and one dtau / V_c in every cell
-    /// (`uniform_step_over_volume`), [`GridScratch::uniform_substeps_with_processor_faces`]
+    /// (`uniform_step_over_volume`), [`GridScratch::walled_substeps_with_processor_faces`]
     /// instead (round-off apart).
     #[allow(clippy::too_many_arguments)]
     pub(crate) fn substeps_with_processor_faces<const N: usize>(
@@ -361,17 +362,45 @@ impl GridScratch {
         }
         if let Some((k, s)) = self.uniform(grid, uniform_step_over_volume) {
             let rate = &mut rate[..field.len()];
-            self.uniform_substeps_with_processor_faces(
+            let extents = grid.extents;
+            self.walled_substeps_with_processor_faces(
                 grid,
-                k * s,
                 s,
                 processor_cells,
                 field,
                 rate,
                 steps,
                 processor_faces,
+                |source, out, z| uniform_plane(source, out, extents, z, k * s),
             );
+            self.uniform_sweeps += 1;
             return;
+        }
+        if let Some(s) = uniform_step_over_volume.filter(|_| three_axes(grid)) {
+            self.classify_planes(grid);
+            if self.plane_conductance.iter().any(Option::is_some) {
+                let rate = &mut rate[..field.len()];
+                let extents = grid.extents;
+                // Out of the scratch for the sweep, which borrows the scratch (no allocation).
+                let kinds = std::mem::take(&mut self.plane_conductance);
+                let conductance = std::mem::take(&mut self.walled_conductance);
+                self.walled_substeps_with_processor_faces(
+                    grid,
+                    s,
+                    processor_cells,
+                    field,
+                    rate,
+                    steps,
+                    processor_faces,
+                    |source, out, z| match kinds[z - 1] {
+                        Some(k) => uniform_plane(source, out, extents, z, k * s),
+                        None => general_plane(source, out, &conductance, extents, z, s),
+                    },
+                );
+                (self.plane_conductance, self.walled_conductance) = (kinds, conductance);
+                self.plane_sweeps += 1;
+                return;
+            }
         }
         let n = field.len();
         let (step_over_volume, rate) = (&step_over_volume[..n], &mut rate[..n]);
@@ -542,20 +571,22 @@ impl GridScratch {
     /// (`conservative`). Each sub-step hands `processor_faces` the current values of the
     /// `processor_cells` (in a cell-order buffer whose other entries are stale: it reads only
     /// those) to add the processor faces' fluxes to `rate`, as in
-    /// [`GridScratch::substeps_with_processor_faces`]; the walls of the walled grid stand for
-    /// the processor faces in the internal sums, and each processor cell then gets
-    /// rate_c dtau / V, its rate set back to zero and the ghosts it faces set to its new value.
+    /// [`GridScratch::substeps_with_processor_faces`]; `plane` then makes each plane from the
+    /// internal faces (the uniform update, or the plane-wise ones where only some planes have
+    /// one conductance), the walls of the walled grid standing for the processor faces, and
+    /// each processor cell gets rate_c dtau / V, its rate set back to zero and the ghosts it
+    /// faces set to its new value.
     #[allow(clippy::too_many_arguments)]
-    fn uniform_substeps_with_processor_faces<const N: usize>(
+    fn walled_substeps_with_processor_faces<const N: usize>(
         &mut self,
         grid: &TensorGrid,
-        ks: f64,
         step_over_volume: f64,
         processor_cells: &[i32],
         field: &mut [[f64; N]],
         rate: &mut [[f64; N]],
         steps: usize,
         mut processor_faces: impl FnMut(&[[f64; N]], &mut [[f64; N]]),
+        mut plane: impl FnMut(&[[f64; N]], &mut [[f64; N]], usize),
     ) {
         let extents = grid.extents;
         let [ex, ey, _] = extents;
@@ -594,7 +625,10 @@ impl GridScratch {
             }
             processor_faces(view, rate);
             let out = next.as_chunks_mut::<N>().0;
-            uniform_sub_step(source, out, extents, ks);
+            for z in 1..=extents[2] {
+                plane(source, out, z);
+                mirror_plane(out, z, extents);
+            }
             for &(c, w, ghosts) in &self.processor_walled {
                 let (a, r) = (&mut out[w], &mut rate[c]);
                 for k in 0..N {
@@ -611,7 +645,6 @@ impl GridScratch {
             std::mem::swap(current, next);
         }
         self.walled_out(extents, field);
-        self.uniform_sweeps += 1;
     }
 
     /// Grows the two walled buffers to `extents` and `N` components and lays `field` into the
@@ -687,27 +720,10 @@ impl GridScratch {
     }
 }
 
-/// One uniform sub-step from the walled grid `source` into `out`: a_c (1 - 6 k s) + k s
-/// sum_f a_other in every cell (the neighbours summed in pairs; summed in a chain, the time
-/// was the same) and the x ghosts between the rows of each z plane (one loop a plane, from
-/// cell (1, 1, z) to (n_x, n_y, z), which vectorises; a loop per row of 31 cells did not), each
-/// plane's ghosts mirrored while it is in the L1 cache (a pass over all ghosts after the
-/// sub-step took 8 % of the call). The z ghost planes are left to [`mirror_ends`].
-fn uniform_sub_step<const N: usize>(
-    source: &[[f64; N]],
-    out: &mut [[f64; N]],
-    extents: [usize; 3],
-    ks: f64,
-) {
-    for z in 1..=extents[2] {
-        uniform_plane(source, out, extents, z, ks);
-        mirror_plane(out, z, extents);
-    }
-}
-
 /// `steps` sub-steps from the walled grid `walled[0]` (where they also end): each makes every
 /// plane z of the other buffer with `plane(source, out, z)`, mirrors that plane's ghosts while
-/// it is in the cache, then the two z ghost planes.
+/// it is in the L1 cache (a pass over all ghosts after the sub-step took 8 % of the call),
+/// then the two z ghost planes.
 fn walled_substeps<const N: usize>(
     walled: &mut [Vec<f64>; 2],
     extents: [usize; 3],
@@ -726,9 +742,12 @@ fn walled_substeps<const N: usize>(
     }
 }
 
-/// Plane `z` (1 to n_z in the walled grid) of [`uniform_sub_step`]: a_c (1 - 6 k s) + k s
-/// sum_f a_other for its cells, and values for its x ghosts that the mirror then replaces.
-#[inline]
+/// Plane `z` (1 to n_z in the walled grid) of a uniform sub-step: a_c (1 - 6 k s) + k s
+/// sum_f a_other for its cells (the neighbours summed in pairs; summed in a chain, the time was
+/// the same), and values for the x ghosts between its rows that the mirror then replaces: one
+/// loop from cell (1, 1, z) to (n_x, n_y, z), which vectorises (a loop per row of 31 cells did
+/// not).
+#[inline(always)]
 fn uniform_plane<const N: usize>(
     source: &[[f64; N]],
     out: &mut [[f64; N]],
@@ -762,6 +781,7 @@ fn uniform_plane<const N: usize>(
 /// 0 at a wall, whose ghost then adds +0 as the padding does in [`sum_rates`]): [`sum_rates`]'
 /// bits. One loop over the plane's cells and the x ghosts between its rows, as
 /// [`uniform_plane`]; the mirror replaces the ghosts' values.
+#[inline(always)]
 fn general_plane<const N: usize>(
     source: &[[f64; N]],
     out: &mut [[f64; N]],
