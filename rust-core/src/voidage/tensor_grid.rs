@@ -284,12 +284,9 @@ impl GridScratch {
             self.uniform_substeps(grid, k * s * g, field, steps);
             return;
         }
-        if let (None, Some(s)) = (gamma, uniform_step_over_volume.filter(|_| three_axes(grid))) {
-            self.classify_planes(grid);
-            if self.plane_conductance.iter().any(Option::is_some) {
-                self.plane_substeps(grid, s, field, steps);
-                return;
-            }
+        if let (None, Some(s)) = (gamma, self.plane_wise(grid, uniform_step_over_volume)) {
+            self.plane_substeps(grid, s, field, steps);
+            return;
         }
         let n = field.len();
         let step_over_volume = &step_over_volume[..n];
@@ -376,31 +373,28 @@ impl GridScratch {
             self.uniform_sweeps += 1;
             return;
         }
-        if let Some(s) = uniform_step_over_volume.filter(|_| three_axes(grid)) {
-            self.classify_planes(grid);
-            if self.plane_conductance.iter().any(Option::is_some) {
-                let rate = &mut rate[..field.len()];
-                let extents = grid.extents;
-                // Out of the scratch for the sweep, which borrows the scratch (no allocation).
-                let kinds = std::mem::take(&mut self.plane_conductance);
-                let conductance = std::mem::take(&mut self.walled_conductance);
-                self.walled_substeps_with_processor_faces(
-                    grid,
-                    s,
-                    processor_cells,
-                    field,
-                    rate,
-                    steps,
-                    processor_faces,
-                    |source, out, z| match kinds[z - 1] {
-                        Some(k) => uniform_plane(source, out, extents, z, k * s),
-                        None => general_plane(source, out, &conductance, extents, z, s),
-                    },
-                );
-                (self.plane_conductance, self.walled_conductance) = (kinds, conductance);
-                self.plane_sweeps += 1;
-                return;
-            }
+        if let Some(s) = self.plane_wise(grid, uniform_step_over_volume) {
+            let rate = &mut rate[..field.len()];
+            let extents = grid.extents;
+            // Out of the scratch for the sweep, which borrows the scratch (no allocation).
+            let kinds = std::mem::take(&mut self.plane_conductance);
+            let conductance = std::mem::take(&mut self.walled_conductance);
+            self.walled_substeps_with_processor_faces(
+                grid,
+                s,
+                processor_cells,
+                field,
+                rate,
+                steps,
+                processor_faces,
+                |source, out, z| match kinds[z - 1] {
+                    Some(k) => uniform_plane(source, out, extents, z, k * s),
+                    None => general_plane(source, out, &conductance, extents, z, s),
+                },
+            );
+            (self.plane_conductance, self.walled_conductance) = (kinds, conductance);
+            self.plane_sweeps += 1;
+            return;
         }
         let n = field.len();
         let (step_over_volume, rate) = (&step_over_volume[..n], &mut rate[..n]);
@@ -458,14 +452,24 @@ impl GridScratch {
             .filter(|_| three_axes(grid))
     }
 
+    /// The one dtau / V_c = s of a three-axis grid some of whose z planes have one conductance
+    /// each, when the plane-wise sweep may take it (`conservative`: the caller's part).
+    fn plane_wise(&mut self, grid: &TensorGrid, step_over_volume: Option<f64>) -> Option<f64> {
+        let s = step_over_volume.filter(|_| three_axes(grid))?;
+        self.classify_planes(grid);
+        Some(s).filter(|_| self.plane_conductance.iter().any(Option::is_some))
+    }
+
     /// Finds, for each z plane, whether every internal face of its cells (the x and y faces in
     /// the plane, the z faces on both sides) has one conductance, unless that is known for the
-    /// conductances held. Each check is a pass over contiguous runs of the laid conductances
+    /// conductances held, and when one has lays the conductances out as the walled grid for
+    /// the other planes. Each check is a pass over contiguous runs of the laid conductances
     /// (the x faces a row at a time: the last cell of a row has none).
     fn classify_planes(&mut self, grid: &TensorGrid) {
         if self.plane_kinds_of.is_some() && self.plane_kinds_of == self.conductance_of {
             return;
         }
+        self.plane_kinds_of = self.conductance_of;
         let [ex, ey, ez] = grid.extents;
         let (pad, cz) = (grid.pad(), ex * ey);
         let [kx, ky, kz] = &self.conductance;
@@ -484,16 +488,19 @@ impl GridScratch {
             }
             self.plane_conductance.push(Some(k0).filter(|_| same));
         }
-        let (sy, sz) = (ex + 2, (ex + 2) * (ey + 2));
+        if self.plane_conductance.iter().all(Option::is_none) {
+            return; // the plane-wise sweep is not taken: no layout needed
+        }
+        let sz = (ex + 2) * (ey + 2);
         for (walled, laid) in self.walled_conductance.iter_mut().zip(&self.conductance) {
             walled.clear();
             walled.resize(sz * (ez + 2), 0.0);
-            for (row, values) in laid[pad..pad + cz * ez].chunks_exact(ex).enumerate() {
-                let first = 1 + sy * (row % ey + 1) + sz * (row / ey + 1);
-                walled[first..first + ex].copy_from_slice(values);
-            }
+            lay_walled::<1>(
+                walled.as_chunks_mut().0,
+                laid[pad..pad + cz * ez].as_chunks().0,
+                grid.extents,
+            );
         }
-        self.plane_kinds_of = self.conductance_of;
     }
 
     /// `steps` sub-steps of `conservative` on a three-axis grid whose cells all have one
@@ -654,15 +661,12 @@ impl GridScratch {
     /// for the x ghosts that the mirror overwrites.
     fn walled_in<const N: usize>(&mut self, extents: [usize; 3], field: &[[f64; N]]) {
         let [ex, ey, ez] = extents;
-        let (sy, sz) = (ex + 2, (ex + 2) * (ey + 2));
+        let sz = (ex + 2) * (ey + 2);
         for buffer in &mut self.walled {
             grow(buffer, N * sz * (ez + 2));
         }
         let start = self.walled[0].as_chunks_mut::<N>().0;
-        for (row, values) in field.chunks_exact(ex).enumerate() {
-            let first = 1 + sy * (row % ey + 1) + sz * (row / ey + 1);
-            start[first..first + ex].copy_from_slice(values);
-        }
+        lay_walled(start, field, extents);
         for z in 1..=ez {
             mirror_plane(start, z, extents);
         }
@@ -670,11 +674,11 @@ impl GridScratch {
     }
 
     /// The cells of the first walled buffer back into `field`.
-    fn walled_out<const N: usize>(&mut self, [ex, ey, _]: [usize; 3], field: &mut [[f64; N]]) {
-        let (sy, sz) = (ex + 2, (ex + 2) * (ey + 2));
+    fn walled_out<const N: usize>(&mut self, extents: [usize; 3], field: &mut [[f64; N]]) {
+        let ex = extents[0];
         let end = self.walled[0].as_chunks::<N>().0;
         for (row, values) in field.chunks_exact_mut(ex).enumerate() {
-            let first = 1 + sy * (row % ey + 1) + sz * (row / ey + 1);
+            let first = walled_row(extents, row);
             values.copy_from_slice(&end[first..first + ex]);
         }
     }
@@ -717,6 +721,23 @@ impl GridScratch {
             }
             None => inner.copy_from_slice(field),
         }
+    }
+}
+
+/// The walled-grid index of the first cell of row `row` (cell order: y + n_y z) of a grid of
+/// `extents` cells inside one layer of ghosts.
+fn walled_row([ex, ey, _]: [usize; 3], row: usize) -> usize {
+    let (sy, sz) = (ex + 2, (ex + 2) * (ey + 2));
+    1 + sy * (row % ey + 1) + sz * (row / ey + 1)
+}
+
+/// Lays the cell-order `cells` of a grid of `extents` into the walled grid `walled`, row by
+/// row (the ghosts are left as they are).
+fn lay_walled<const N: usize>(walled: &mut [[f64; N]], cells: &[[f64; N]], extents: [usize; 3]) {
+    let ex = extents[0];
+    for (row, values) in cells.chunks_exact(ex).enumerate() {
+        let first = walled_row(extents, row);
+        walled[first..first + ex].copy_from_slice(values);
     }
 }
 
