@@ -7,6 +7,7 @@
 
 use std::time::Instant;
 
+use coupling_core::interpolation::CandidateLists;
 use coupling_core::voidage::SerialHalo;
 use coupling_core::{
     cell_value_vector, compute_forces, exchange_fields, CellCentreIndex, CentreVoidage,
@@ -38,14 +39,30 @@ impl StepCost {
 #[derive(Debug, Clone, Copy, PartialEq)]
 enum Interpolation {
     CellValue,
+    /// Each step's search done anew.
     SizeWeighted,
+    /// Each particle's candidate centres kept between steps ([`CandidateLists`]), timed over
+    /// [`FRAMES`] steps of moving particles.
+    SizeWeightedKept,
 }
 
-/// The four pipelines: `centre` + cellValue (stock CFDEM, with `diffusion`'s alphaMin),
-/// `diffusion` + cellValue, `diffusion` + sizeWeighted (the paper's pair) and `diffusion` +
-/// cellValue with the exchange fields smoothed too (`smoothExchange yes`, the default: Ksl and
-/// Ksl Us diffused like the voidage, timed with the exchange stage), each `reps` times,
-/// interleaved so that all see the same spells of the host; best time per stage.
+/// Particle travel per coupling step for the kept-candidates pipeline, in cells: about what
+/// the tutorials' coarse particles move (the binary case's CFD step of 5e-4 s at 0.5-1 m/s
+/// is 0.04-0.08 cells of 6.7 mm).
+pub const TRAVEL_PER_STEP: f64 = 0.05;
+
+/// Steps in the kept-candidates pipeline's cycle of positions (out and back).
+pub const FRAMES: usize = 40;
+
+/// The five pipelines: `centre` + cellValue (stock CFDEM, with `diffusion`'s alphaMin),
+/// `diffusion` + cellValue, `diffusion` + sizeWeighted (the paper's pair) searched anew, the
+/// same with the candidates kept between steps (the coupled solver's way; its interpolation
+/// stage is the mean step of a cycle of [`FRAMES`] steps in which every particle moves
+/// [`TRAVEL_PER_STEP`] cells a step, out and back, so that the lists found again as particles
+/// leave their skin are counted), and `diffusion` + cellValue with the exchange fields
+/// smoothed too (`smoothExchange yes`, the default: Ksl and Ksl Us diffused like the voidage,
+/// timed with the exchange stage), each `reps` times, interleaved so that all see the same
+/// spells of the host; best time per stage.
 pub fn measure(
     mesh: &BoxMesh,
     particles: &ParticleView,
@@ -68,17 +85,21 @@ pub fn measure(
     let grad_p = vec![[0.0, 0.0, -2000.0]; n_cells];
 
     let centre = CentreVoidage::new(diffusion.alpha_min())?;
-    let mut diffusion = [diffusion.clone(), diffusion.clone(), diffusion.clone()];
+    let mut diffusion: [DiffusionVoidage; 4] = std::array::from_fn(|_| diffusion.clone());
     let pipelines = [
         ("centre + cellValue", Interpolation::CellValue),
         ("diffusion + cellValue", Interpolation::CellValue),
         ("diffusion + sizeWeighted", Interpolation::SizeWeighted),
         (
+            "diffusion + sizeWeighted, candidates kept",
+            Interpolation::SizeWeightedKept,
+        ),
+        (
             "diffusion + cellValue + smoothExchange",
             Interpolation::CellValue,
         ),
     ];
-    let smooth_exchange = |p: usize| p == 3;
+    let smooth_exchange = |p: usize| p == 4;
     let mut alpha = vec![0.0; n_cells];
     let mut alpha_p = vec![0.0; n];
     let (mut u_p, mut grad_p_p) = (vec![[0.0; 3]; n], vec![[0.0; 3]; n]);
@@ -97,7 +118,15 @@ pub fn measure(
         ForceModel::ErgunWenYuDrag(ErgunWenYu::default()),
         ForceModel::PressureGradient,
     ];
-    let mut best = [[f64::INFINITY; 4]; 4];
+    // The moving particles of the kept-candidates pipeline: the scene's, each moving along a
+    // direction of its own, host cells located.
+    let frames = moving_frames(mesh, particles, TRAVEL_PER_STEP * mesh.h);
+    let frame_views = frames
+        .iter()
+        .map(|(x, cells)| ParticleView::new(x, x, particles.radii, cells))
+        .collect::<Result<Vec<_>>>()?;
+    let mut candidates = CandidateLists::new();
+    let mut best = [[f64::INFINITY; 4]; 5];
     for _ in 0..reps {
         for (p, &(_, interpolation)) in pipelines.iter().enumerate() {
             let t0 = Instant::now();
@@ -124,8 +153,24 @@ pub fn measure(
                     &[&u, &grad_p],
                     &mut [&mut u_p, &mut grad_p_p],
                 )?,
+                Interpolation::SizeWeightedKept => {
+                    for frame in &frame_views {
+                        SizeWeighted::interpolate_vectors_with(
+                            &mut candidates,
+                            frame,
+                            &index,
+                            &[&u, &grad_p],
+                            &mut [&mut u_p, &mut grad_p_p],
+                        )?;
+                    }
+                }
             }
             let t2 = Instant::now();
+            let interpolation_steps = if interpolation == Interpolation::SizeWeightedKept {
+                FRAMES as u32
+            } else {
+                1
+            };
             let at = FluidAtParticles {
                 velocity: &u_p,
                 fluid_fraction: &alpha_p,
@@ -153,7 +198,7 @@ pub fn measure(
                 diffusion[p - 1].smooth_exchange_on(&dmesh, &mut SerialHalo, &mut ksl, &mut us)?;
             }
             let t4 = Instant::now();
-            let stages = [t1 - t0, t2 - t1, t3 - t2, t4 - t3];
+            let stages = [t1 - t0, (t2 - t1) / interpolation_steps, t3 - t2, t4 - t3];
             for (b, t) in best[p].iter_mut().zip(stages) {
                 *b = b.min(t.as_secs_f64() * 1e6);
             }
@@ -170,4 +215,40 @@ pub fn measure(
             exchange_us: e,
         })
         .collect())
+}
+
+/// [`FRAMES`] positions of `particles` (with their host cells): each moves `step` (m) a step
+/// along a direction of its own, out for half the cycle and back for the other half (no jump
+/// when the cycle repeats), kept inside the box.
+fn moving_frames(
+    mesh: &BoxMesh,
+    particles: &ParticleView,
+    step: f64,
+) -> Vec<(Vec<[f64; 3]>, Vec<i32>)> {
+    let edge = mesh.n as f64 * mesh.h;
+    // Fixed directions from a golden-ratio spiral (deterministic, spread over the sphere).
+    let n = particles.len().max(1);
+    let directions: Vec<[f64; 3]> = (0..particles.len())
+        .map(|i| {
+            let z = 1.0 - (2 * i + 1) as f64 / n as f64;
+            let ring = (1.0 - z * z).sqrt();
+            let angle = i as f64 * std::f64::consts::PI * (3.0 - 5f64.sqrt());
+            [ring * angle.cos(), ring * angle.sin(), z]
+        })
+        .collect();
+    (0..FRAMES)
+        .map(|t| {
+            let out = t.min(FRAMES - t) as f64 * step;
+            let positions: Vec<[f64; 3]> = particles
+                .positions
+                .iter()
+                .zip(&directions)
+                .map(|(x, d)| {
+                    [0, 1, 2].map(|a| (x[a] + out * d[a]).clamp(0.0, edge * (1.0 - 1e-12)))
+                })
+                .collect();
+            let cells = positions.iter().map(|&x| mesh.cell_of(x) as i32).collect();
+            (positions, cells)
+        })
+        .collect()
 }

@@ -750,6 +750,7 @@ fn run(s: &Settings) -> std::result::Result<(), Box<dyn std::error::Error>> {
 
 /// The whole coupling step on the d/h = 2 cost scene, stage by stage ([`coupling_step`]).
 fn step_table(out: &mut String, costs: &[coupling_step::StepCost], diffusion: &str) {
+    let (frames, travel) = (coupling_step::FRAMES, coupling_step::TRAVEL_PER_STEP);
     let _ = writeln!(
         out,
         "\n### The whole coupling step (the same scene, d/h = 2)\n\n\
@@ -757,7 +758,12 @@ fn step_table(out: &mut String, costs: &[coupling_step::StepCost], diffusion: &s
          model (`diffusion` is {diffusion}), U and grad p at the particles, the drag \
          (ErgunWenYu) and pressure-gradient forces, and the exchange fields Ksl and Us (in the \
          last row also diffused like the voidage, `smoothExchange yes`, the model's default). Best \
-         of the same repetitions, the pipelines interleaved. The particles are in random order \
+         of the same repetitions, the pipelines interleaved. `sizeWeighted` is timed twice: \
+         searched anew each step, and with each particle's candidate centres kept between steps \
+         (as the coupled solver does; a list holds the centres within 1.25 r and is found again \
+         when the particle has moved about a quarter radius), whose interpolation is the mean \
+         step of a cycle of {frames} steps in which every particle moves {travel} cells a step, \
+         out and back; the two give the same values to the bit. The particles are in random order \
          with respect to the cells, as LIGGGHTS' tag order is after mixing; the solver's field \
          work and the hand-over to LIGGGHTS, the same for every model, are not included.\n\n\
          | pipeline | voidage us | interpolation us | forces us | exchange us | step us | x first row |\n\

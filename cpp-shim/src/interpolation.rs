@@ -4,7 +4,7 @@
 use crate::{guard, vectors, vectors_mut};
 use coupling_core::error::CouplingError;
 use coupling_core::interpolation::{
-    CellCentreIndex, SizeWeighted, SizeWeightedStencil, PARTIAL_WIDTH,
+    CandidateLists, CellCentreIndex, SizeWeighted, SizeWeightedStencil, PARTIAL_WIDTH,
 };
 use coupling_core::particles::ParticleView;
 
@@ -12,6 +12,8 @@ pub struct SizeWeightedInterpolation {
     index: CellCentreIndex,
     /// The search of the last positions, reused by the other fields of the same step.
     stencil: SizeWeightedStencil,
+    /// Each particle's candidate centres, kept between the steps of a serial run.
+    candidates: CandidateLists,
 }
 
 pub fn new_size_weighted(cell_centres: &[f64]) -> Result<Box<SizeWeightedInterpolation>, String> {
@@ -20,6 +22,7 @@ pub fn new_size_weighted(cell_centres: &[f64]) -> Result<Box<SizeWeightedInterpo
         Ok::<_, CouplingError>(Box::new(SizeWeightedInterpolation {
             index,
             stencil: SizeWeightedStencil::new(),
+            candidates: CandidateLists::new(),
         }))
     })
 }
@@ -133,9 +136,10 @@ impl SizeWeightedInterpolation {
     /// The values of the step's fields at every slot with a host cell, in one pass without
     /// partial sums: for a rank that holds the whole mesh (a serial run), where
     /// [`Self::partial_sums`] and [`Self::finish`] would give the same values to the bit.
+    /// Each particle's candidate centres are kept between calls (the same values to the bit).
     #[allow(clippy::too_many_arguments)]
     pub fn interpolate(
-        &self,
+        &mut self,
         positions: &[f64],
         radii: &[f64],
         cells: &[i32],
@@ -151,7 +155,13 @@ impl SizeWeightedInterpolation {
             [first, second, third],
             [first_out, second_out, third_out],
             |particles, fields, outs| {
-                SizeWeighted::interpolate_vectors(particles, &self.index, fields, outs)
+                SizeWeighted::interpolate_vectors_with(
+                    &mut self.candidates,
+                    particles,
+                    &self.index,
+                    fields,
+                    outs,
+                )
             },
         )
     }

@@ -189,7 +189,7 @@ pub mod ffi {
         /// Values of those fields at every slot with a host cell in one pass, for a rank that
         /// holds the whole mesh (serial): what `partial_sums` then `finish` give, to the bit.
         fn interpolate(
-            self: &SizeWeightedInterpolation,
+            self: &mut SizeWeightedInterpolation,
             positions: &[f64],
             radii: &[f64],
             cells: &[i32],

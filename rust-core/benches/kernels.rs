@@ -30,9 +30,10 @@ use std::fmt::Write as _;
 use std::hint::black_box;
 use std::time::Duration;
 
-use common::{random_cloud, satellite_cells, BoxMesh, Cloud, SplitMix64};
+use common::{moving_frames, random_cloud, satellite_cells, BoxMesh, Cloud, SplitMix64};
 use coupling_core::diagnostics;
 use coupling_core::forces::VirtualMass;
+use coupling_core::interpolation::CandidateLists;
 use coupling_core::particles::sphere_volume;
 use coupling_core::voidage::SATELLITES;
 use coupling_core::{
@@ -1022,6 +1023,39 @@ fn coarse_size_weighted(c: &mut Criterion) {
                 black_box((&u, &g));
             });
         });
+    }
+    // A coupled run's steps: every particle moves 0.02, 0.05 or 0.2 h a step (40 frames, out
+    // and back), one call per frame; the direct search (`*_direct`) against the candidates
+    // kept between the calls.
+    for travel in [0.02, 0.05, 0.2] {
+        let frames = moving_frames(&mesh, &cl, travel * H, 40, &mut rng);
+        let views: Vec<_> = frames.iter().map(Cloud::view).collect();
+        let mut candidates = CandidateLists::new();
+        for kept in [false, true] {
+            let id = format!("moving_{travel}h_{}", if kept { "kept" } else { "direct" });
+            let mut t = 0;
+            group.bench_function(BenchmarkId::from_parameter(id), |b| {
+                b.iter(|| {
+                    let p = &views[t % views.len()];
+                    t += 1;
+                    let fields: &[&[[f64; 3]]] = &[&f.u, &f.grad_p];
+                    let outs = &mut [&mut u[..], &mut g[..]];
+                    if kept {
+                        SizeWeighted::interpolate_vectors_with(
+                            &mut candidates,
+                            p,
+                            &index,
+                            fields,
+                            outs,
+                        )
+                    } else {
+                        SizeWeighted::interpolate_vectors(p, &index, fields, outs)
+                    }
+                    .unwrap();
+                    black_box((&u, &g));
+                });
+            });
+        }
     }
     // As in a coupling step: each search right after the diffusion voidage of the same scene
     // (not timed), which leaves the centres and the fields out of the L2 cache.

@@ -17,7 +17,7 @@ use coupling_core::fields::{
     CellAndBoundary, ConvectiveAcceleration, FaceInterpolation, TimeDerivative,
 };
 use coupling_core::forces::VirtualMass;
-use coupling_core::interpolation::{SizeWeightedStencil, PARTIAL_WIDTH};
+use coupling_core::interpolation::{CandidateLists, SizeWeightedStencil, PARTIAL_WIDTH};
 use coupling_core::particles::sphere_volume;
 use coupling_core::{
     cell_value_scalar, cell_value_vector, compute_forces, exchange_fields, fluid_momentum_source,
@@ -66,10 +66,23 @@ fn allocations_in<R>(f: impl FnOnce() -> R) -> (usize, R) {
 /// Asserts that `step` allocates nothing on its second and later calls.
 fn assert_steady_state_allocation_free<R: std::fmt::Debug>(
     what: &str,
+    step: impl FnMut(usize) -> R,
+) {
+    assert_allocation_free_after(what, 1, step);
+}
+
+/// Asserts that `step` allocates nothing after `warm` calls: kept candidate lists
+/// (`CandidateLists`) found again in every call grow until their first repack, after which
+/// their buffers hold every later call.
+fn assert_allocation_free_after<R: std::fmt::Debug>(
+    what: &str,
+    warm: usize,
     mut step: impl FnMut(usize) -> R,
 ) {
-    let _warm = step(0);
-    for call in 1..4 {
+    for call in 0..warm {
+        let _warm = step(call);
+    }
+    for call in warm..warm + 3 {
         let (n, r) = allocations_in(|| step(call));
         assert_eq!(
             n, 0,
@@ -316,6 +329,16 @@ fn interpolation_forces_exchange_and_diagnostics_allocate_nothing_per_step() {
         let mut outs = [u.as_mut_slice(), &mut u2, &mut u3];
         SizeWeighted::interpolate_vectors(&p, &index, &fields, &mut outs).unwrap()
     });
+    // The candidates kept between calls, every list found again as the clouds alternate.
+    let mut candidates = CandidateLists::new();
+    assert_allocation_free_after("SizeWeighted::interpolate_vectors_with", 40, |call| {
+        let p = s.clouds[call % 2].view();
+        let fields = [u_cell.as_slice(), &grad_p_cell, &dudt_cell];
+        let mut outs = [u.as_mut_slice(), &mut u2, &mut u3];
+        SizeWeighted::interpolate_vectors_with(&mut candidates, &p, &index, &fields, &mut outs)
+            .unwrap();
+        candidates.finds()
+    });
     assert_steady_state_allocation_free("SizeWeighted::interpolate_scalar", |call| {
         let p = s.clouds[call % 2].view();
         SizeWeighted::interpolate_scalar(&p, &index, &alpha_cell, &mut alpha).unwrap()
@@ -324,7 +347,7 @@ fn interpolation_forces_exchange_and_diagnostics_allocate_nothing_per_step() {
     // alternate): neither allocates once its buffers have grown.
     let mut stencil = SizeWeightedStencil::new();
     let mut partial = vec![[0.0; PARTIAL_WIDTH]; n];
-    assert_steady_state_allocation_free("SizeWeightedStencil::partial_sums_vector", |call| {
+    assert_allocation_free_after("SizeWeightedStencil::partial_sums_vector", 40, |call| {
         let p = s.clouds[(call / 2) % 2].view();
         let field = if call % 2 == 0 { &u_cell } else { &grad_p_cell };
         stencil

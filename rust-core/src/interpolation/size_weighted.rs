@@ -2,9 +2,11 @@
 //! (paper eq 16-17).
 
 use std::ops::Range;
+use std::sync::atomic::{AtomicU64, Ordering};
 
 use nalgebra::Vector3;
 
+use super::CandidateLists;
 use crate::error::{check_finite, check_finite3, check_len, CouplingError, Result};
 use crate::particles::{host_cell, ParticleView};
 
@@ -22,7 +24,7 @@ const NEIGHBOURHOOD_SAFETY: f64 = 0.999;
 
 /// Entries a bucket scan holds before visiting them (a coarse particle's sphere spans about
 /// 25 candidates of which a few are inside; see [`CellCentreIndex::for_each_inside`]).
-const SCAN_BUFFER: usize = 64;
+pub(crate) const SCAN_BUFFER: usize = 64;
 
 /// Most centres one neighbourhood may examine when the index is built; a cell in a denser
 /// cluster gets none (the bucket scan then serves its queries), which keeps building the index
@@ -73,7 +75,12 @@ pub struct CellCentreIndex {
     /// Per cell, the positions in `cells` / `centres` of every centre within `reach` of its
     /// centre, itself included, ascending (the order of the bucket scan).
     near: Vec<u32>,
+    /// Distinct per build ([`CellCentreIndex::id`]).
+    id: u64,
 }
+
+/// The next [`CellCentreIndex::id`].
+static NEXT_INDEX_ID: AtomicU64 = AtomicU64::new(0);
 
 impl CellCentreIndex {
     /// Builds the index with a bucket edge close to the mean cell spacing,
@@ -163,6 +170,7 @@ impl CellCentreIndex {
             reach: NEIGHBOURHOOD_SAFETY * h,
             near_starts: Vec::new(),
             near: Vec::new(),
+            id: NEXT_INDEX_ID.fetch_add(1, Ordering::Relaxed),
         };
         for x in cell_centres {
             let b = index.bucket_of(x);
@@ -246,33 +254,79 @@ impl CellCentreIndex {
         r: f64,
         mut visit: impl FnMut(usize, f64),
     ) {
-        let r2 = r * r;
-        if let (Some(host), true) = (host, r2.is_normal()) {
-            // |x - x_host| + r < limit, tested as d^2 < (limit - r)^2: no square root before
-            // the branch (the 0.1 % margin of the limits covers the different round-off).
-            let p = Vector3::from(x);
-            let d2 = (Vector3::from(host.centre) - p).norm_squared();
-            let room = host.clearance - r;
-            if room > 0.0 && d2 < room * room {
-                if d2 <= r2 {
-                    visit(host.cell, d2.sqrt());
-                }
-                return;
-            }
-            let room = self.reach - r;
-            if host.clearance != NOT_LISTED && room > 0.0 && d2 < room * room {
-                let listed = self.near_starts[host.cell]..self.near_starts[host.cell + 1];
-                for &k in &self.near[listed] {
-                    let k = k as usize;
-                    let d2 = (Vector3::from(self.centres[k]) - p).norm_squared();
-                    if d2 <= r2 {
-                        visit(self.cells[k], d2.sqrt());
-                    }
-                }
-                return;
-            }
+        if !self.host_decides(host, x, r, &mut visit) {
+            self.for_each_inside(x, r, visit);
         }
-        self.for_each_inside(x, r, visit);
+    }
+
+    /// The host-cell part of [`CellCentreIndex::for_each_inside_from`]: visits the centres
+    /// inside the sphere and returns `true` when the host's clearance or its listed
+    /// neighbourhood settles the query, else visits nothing and returns `false` (the caller
+    /// then scans).
+    #[inline]
+    pub(crate) fn host_decides(
+        &self,
+        host: Option<HostEntry>,
+        x: [f64; 3],
+        r: f64,
+        visit: &mut impl FnMut(usize, f64),
+    ) -> bool {
+        let r2 = r * r;
+        let (Some(host), true) = (host, r2.is_normal()) else {
+            return false;
+        };
+        // |x - x_host| + r < limit, tested as d^2 < (limit - r)^2: no square root before the
+        // branch (the 0.1 % margin of the limits covers the different round-off).
+        let p = Vector3::from(x);
+        let d2 = (Vector3::from(host.centre) - p).norm_squared();
+        let room = host.clearance - r;
+        if room > 0.0 && d2 < room * room {
+            if d2 <= r2 {
+                visit(host.cell, d2.sqrt());
+            }
+            return true;
+        }
+        let room = self.reach - r;
+        if host.clearance != NOT_LISTED && room > 0.0 && d2 < room * room {
+            let listed = self.near_starts[host.cell]..self.near_starts[host.cell + 1];
+            for &k in &self.near[listed] {
+                let k = k as usize;
+                let d2 = (Vector3::from(self.centres[k]) - p).norm_squared();
+                if d2 <= r2 {
+                    visit(self.cells[k], d2.sqrt());
+                }
+            }
+            return true;
+        }
+        false
+    }
+
+    /// Calls `found(cell, centre)` for every centre with |x - x_c| <= `reach` (m), in the
+    /// order of [`CellCentreIndex::for_each_inside`]'s visits: a particle's candidate list
+    /// ([`CandidateLists`](super::CandidateLists)). `reach^2` must be a normal number (the
+    /// callers check).
+    pub(crate) fn for_each_within(
+        &self,
+        x: [f64; 3],
+        reach: f64,
+        mut found: impl FnMut(usize, [f64; 3]),
+    ) {
+        let p = Vector3::from(x);
+        let reach2 = reach * reach;
+        self.for_each_bucket_run(x, reach, Some(reach2), |run| {
+            for q in run {
+                let centre = self.centres[q];
+                if (Vector3::from(centre) - p).norm_squared() <= reach2 {
+                    found(self.cells[q], centre);
+                }
+            }
+        });
+    }
+
+    /// Identifies this index (and its clones) among those built in this process: a
+    /// [`CandidateLists`](super::CandidateLists) holds positions into one index.
+    pub(crate) fn id(&self) -> u64 {
+        self.id
     }
 
     fn bucket_of(&self, x: &[f64; 3]) -> usize {
@@ -633,7 +687,14 @@ impl SizeWeighted {
         check_partial_inputs(particles, index, field, partial.len())?;
         for (i, out) in partial.iter_mut().enumerate() {
             *out = [0.0; PARTIAL_WIDTH];
-            add_centres_inside(particles, index, i, &[field], std::slice::from_mut(out));
+            add_centres_inside(
+                particles,
+                index,
+                None,
+                i,
+                &[field],
+                std::slice::from_mut(out),
+            );
         }
         Ok(())
     }
@@ -715,39 +776,77 @@ impl SizeWeighted {
         fields: &[&[[f64; 3]]],
         outs: &mut [&mut [[f64; 3]]],
     ) -> Result<()> {
-        check_len("outs", fields.len(), outs.len())?;
-        for (field, out) in fields.iter().zip(outs.iter()) {
-            check_len("field", index.n_cells(), field.len())?;
-            check_len("out", particles.len(), out.len())?;
+        interpolate_vectors_searching(particles, index, None, fields, outs)
+    }
+
+    /// [`SizeWeighted::interpolate_vectors`] with each particle's candidate centres kept in
+    /// `candidates` between calls (a coupled run's steps): the same values to the bit, the
+    /// bucket scan done again only for the particles that have moved beyond their lists' skin
+    /// (see [`CandidateLists`]).
+    ///
+    /// # Errors
+    /// As [`SizeWeighted::interpolate_vectors`].
+    pub fn interpolate_vectors_with(
+        candidates: &mut CandidateLists,
+        particles: &ParticleView,
+        index: &CellCentreIndex,
+        fields: &[&[[f64; 3]]],
+        outs: &mut [&mut [[f64; 3]]],
+    ) -> Result<()> {
+        interpolate_vectors_searching(particles, index, Some(candidates), fields, outs)
+    }
+}
+
+/// [`SizeWeighted::interpolate_vectors`], searching the index directly or through `candidates`.
+fn interpolate_vectors_searching(
+    particles: &ParticleView,
+    index: &CellCentreIndex,
+    mut candidates: Option<&mut CandidateLists>,
+    fields: &[&[[f64; 3]]],
+    outs: &mut [&mut [[f64; 3]]],
+) -> Result<()> {
+    check_len("outs", fields.len(), outs.len())?;
+    for (field, out) in fields.iter().zip(outs.iter()) {
+        check_len("field", index.n_cells(), field.len())?;
+        check_len("out", particles.len(), out.len())?;
+    }
+    check_inputs(particles, index, particles.len())?;
+    let named = |error: CouplingError| {
+        fields
+            .iter()
+            .try_for_each(|field| check_finite3("field", field))
+            .err()
+            .unwrap_or(error)
+    };
+    for (fields, outs) in fields
+        .chunks(FIELDS_PER_SEARCH)
+        .zip(outs.chunks_mut(FIELDS_PER_SEARCH))
+    {
+        if let Some(candidates) = candidates.as_deref_mut() {
+            candidates.begin(index, particles.len());
         }
-        check_inputs(particles, index, particles.len())?;
-        let named = |error: CouplingError| {
-            fields
-                .iter()
-                .try_for_each(|field| check_finite3("field", field))
-                .err()
-                .unwrap_or(error)
-        };
-        for (fields, outs) in fields
-            .chunks(FIELDS_PER_SEARCH)
-            .zip(outs.chunks_mut(FIELDS_PER_SEARCH))
-        {
-            for i in 0..particles.len() {
-                let Some(host) = usize::try_from(particles.cells[i]).ok() else {
-                    for out in outs.iter_mut() {
-                        out[i] = [0.0; 3];
-                    }
-                    continue;
-                };
-                let mut sums = [[0.0; PARTIAL_WIDTH]; FIELDS_PER_SEARCH];
-                add_centres_inside(particles, index, i, fields, &mut sums);
-                for ((sum, field), out) in sums.iter().zip(fields).zip(outs.iter_mut()) {
-                    out[i] = value_from_partial(sum, field, host, i).map_err(named)?;
+        for i in 0..particles.len() {
+            let Some(host) = usize::try_from(particles.cells[i]).ok() else {
+                for out in outs.iter_mut() {
+                    out[i] = [0.0; 3];
                 }
+                continue;
+            };
+            let mut sums = [[0.0; PARTIAL_WIDTH]; FIELDS_PER_SEARCH];
+            add_centres_inside(
+                particles,
+                index,
+                candidates.as_deref_mut(),
+                i,
+                fields,
+                &mut sums,
+            );
+            for ((sum, field), out) in sums.iter().zip(fields).zip(outs.iter_mut()) {
+                out[i] = value_from_partial(sum, field, host, i).map_err(named)?;
             }
         }
-        Ok(())
     }
+    Ok(())
 }
 
 /// Fields that [`SizeWeighted::interpolate_vectors`] sums in one search (a coupling step has at
@@ -785,11 +884,12 @@ fn value_from_partial(
 
 /// Adds the centres inside particle `i`'s sphere to its partial sums `sums[j]` of `fields[j]`
 /// (nothing for an empty slot or a sphere that misses this rank's centres), in the search's
-/// order.
+/// order; through `candidates` (slot i of its pass) when given.
 #[inline]
-fn add_centres_inside(
+pub(crate) fn add_centres_inside(
     particles: &ParticleView,
     index: &CellCentreIndex,
+    candidates: Option<&mut CandidateLists>,
     i: usize,
     fields: &[&[[f64; 3]]],
     sums: &mut [[f64; PARTIAL_WIDTH]],
@@ -798,13 +898,20 @@ fn add_centres_inside(
     if r <= 0.0 || !index.ball_reaches(x, r) {
         return;
     }
-    index.for_each_inside_from(index.host_entry(particles.cells[i]), x, r, |c, d| {
+    let visit = |c: usize, d: f64| {
         let exact = d <= EXACT_HIT_FRACTION * r;
         let w = if exact { 0.0 } else { 1.0 / d };
         for (sum, field) in sums.iter_mut().zip(fields) {
             add_to_partial(sum, exact, w, field[c]);
         }
-    });
+    };
+    match candidates {
+        Some(candidates) => {
+            let host = || index.host_entry(particles.cells[i]);
+            candidates.for_each_inside(index, i, host, x, r, visit);
+        }
+        None => index.for_each_inside_from(index.host_entry(particles.cells[i]), x, r, visit),
+    }
 }
 
 /// Adds one centre's value `u` to a particle's partial sums: to the exact-hit count and sum, or

@@ -6,7 +6,10 @@
 //! once per set of positions and radii, and every field is then a gather over the stored
 //! entries. The entries are visited in the order of the direct search, so the sums are
 //! bitwise those of [`SizeWeighted::partial_sums_vector`](super::SizeWeighted::partial_sums_vector).
+//! When the positions have changed, each particle's candidates are those kept in its
+//! [`CandidateLists`] while it stays within their skin.
 
+use super::candidates::CandidateLists;
 use super::size_weighted::{
     add_to_partial, CellCentreIndex, HostEntry, EXACT_HIT_FRACTION, PARTIAL_WIDTH,
 };
@@ -26,6 +29,8 @@ pub struct SizeWeightedStencil {
     entries: Vec<(u32, f64)>,
     /// The host-cell entries of the particles, gathered before the searches.
     hosts: Vec<Option<HostEntry>>,
+    /// Each particle's candidate centres, kept between position sets.
+    candidates: CandidateLists,
     searches: usize,
 }
 
@@ -69,19 +74,22 @@ impl SizeWeightedStencil {
         self.hosts.clear();
         self.hosts
             .extend(particles.cells.iter().map(|&c| index.host_entry(c)));
+        self.candidates.begin(index, particles.len());
         for i in 0..particles.len() {
             let (x, r) = (particles.positions[i], particles.radii[i]);
             if r > 0.0 && index.ball_reaches(x, r) {
                 let entries = &mut self.entries;
-                index.for_each_inside_from(self.hosts[i], x, r, |c, d| {
-                    // Cell indices come from the index, whose size fits the u32 cells of a mesh.
-                    let weight = if d <= EXACT_HIT_FRACTION * r {
-                        EXACT
-                    } else {
-                        1.0 / d
-                    };
-                    entries.push((c as u32, weight));
-                });
+                let host = || self.hosts[i];
+                self.candidates
+                    .for_each_inside(index, i, host, x, r, |c, d| {
+                        // Cell indices come from the index, whose size fits the u32 cells of a mesh.
+                        let weight = if d <= EXACT_HIT_FRACTION * r {
+                            EXACT
+                        } else {
+                            1.0 / d
+                        };
+                        entries.push((c as u32, weight));
+                    });
             }
             self.offsets.push(self.entries.len());
         }

@@ -214,6 +214,47 @@ impl Cloud {
     }
 }
 
+/// The positions of `cloud` over `frames` coupling steps: each particle moves `step` (m) a step
+/// along a random direction of its own, out for half the frames and back for the other half,
+/// kept inside the box (a cycle of frames has no jump); host cells located, the rest as in
+/// `cloud`.
+pub fn moving_frames(
+    mesh: &BoxMesh,
+    cloud: &Cloud,
+    step: f64,
+    frames: usize,
+    rng: &mut SplitMix64,
+) -> Vec<Cloud> {
+    let ext = mesh.extent();
+    let directions: Vec<[f64; 3]> = (0..cloud.len())
+        .map(|_| loop {
+            let v = rng.vec3(-1.0, 1.0);
+            let n = (v[0] * v[0] + v[1] * v[1] + v[2] * v[2]).sqrt();
+            if n > 0.1 && n <= 1.0 {
+                break v.map(|c| c / n);
+            }
+        })
+        .collect();
+    (0..frames)
+        .map(|t| {
+            let out = t.min(frames - t) as f64 * step;
+            let mut frame = cloud.clone();
+            for ((x, d), cell) in frame
+                .positions
+                .iter_mut()
+                .zip(&directions)
+                .zip(&mut frame.cells)
+            {
+                for a in 0..3 {
+                    x[a] = (x[a] + out * d[a]).clamp(0.0, ext[a] * (1.0 - 1e-12));
+                }
+                *cell = mesh.locate(*x);
+            }
+            frame
+        })
+        .collect()
+}
+
 /// Random cloud of `n` particles uniformly in the box, velocities in [-1, 1] m/s; particle `i` is
 /// coarse (d / h = `coarse_ratio`) if `i % coarse_every == 0`, else fine (d / h = `fine_ratio`),
 /// h the smallest cell edge. All located.
