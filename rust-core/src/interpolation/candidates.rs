@@ -57,6 +57,9 @@ pub struct CandidateLists {
     spare: Vec<Candidate>,
     /// Lists found since creation (for tests and profiles).
     finds: usize,
+    /// The candidates inside one sphere (cell, squared distance): kept here so that a query
+    /// does not zero a buffer of its own (1 kB a particle).
+    picked: Vec<(u32, f64)>,
 }
 
 impl CandidateLists {
@@ -124,7 +127,7 @@ impl CandidateLists {
             let room = REACH_SAFETY * reach_listed - r;
             if room > 0.0 && moved2 < room * room {
                 let (start, end) = self.ranges[slot];
-                visit_inside(&self.entries[start..end], x, r, visit);
+                visit_inside(&self.entries[start..end], &mut self.picked, x, r, visit);
                 return;
             }
         }
@@ -155,18 +158,26 @@ impl CandidateLists {
         self.anchors[slot] = x;
         self.reach[slot] = reach;
         self.finds += 1;
-        visit_inside(&self.entries[start..], x, r, visit);
+        visit_inside(&self.entries[start..], &mut self.picked, x, r, visit);
     }
 }
 
 /// Calls `visit(cell, distance)` for the candidates with |x - x_c| <= r, in the list's order,
 /// with the scan's arithmetic. Branch-free as the scan's runs (a list of about eight centres
-/// holds about four inside).
+/// holds about four inside), through `picked` (grown to [`SCAN_BUFFER`] entries once).
 #[inline]
-fn visit_inside(listed: &[Candidate], x: [f64; 3], r: f64, mut visit: impl FnMut(usize, f64)) {
+fn visit_inside(
+    listed: &[Candidate],
+    picked: &mut Vec<(u32, f64)>,
+    x: [f64; 3],
+    r: f64,
+    mut visit: impl FnMut(usize, f64),
+) {
+    if picked.len() != SCAN_BUFFER {
+        picked.resize(SCAN_BUFFER, (0, 0.0));
+    }
     let p = Vector3::from(x);
     let r2 = r * r;
-    let mut picked = [(0_u32, 0.0_f64); SCAN_BUFFER];
     for chunk in listed.chunks(SCAN_BUFFER) {
         let mut n_picked = 0;
         for candidate in chunk {
@@ -361,6 +372,29 @@ mod tests {
             assert_eq!(flat(&kept), flat(&fresh));
         }
         assert!(lists.finds() < 12 * n / 2, "{} finds", lists.finds());
+        // A NaN in a cell that a sphere reads: the error names the field's cell, as the
+        // direct search's does.
+        let positions = &frames[0];
+        let cells: Vec<i32> = positions.iter().map(|&x| host_of(&mesh, x)).collect();
+        let p = ParticleView::without_velocities(positions, &radii, &cells).unwrap();
+        let read = (0..n)
+            .find(|&i| radii[i] > 0.005 && cells[i] >= 0)
+            .map(|i| cells[i] as usize)
+            .unwrap();
+        let mut bad = g.clone();
+        bad[read][1] = f64::NAN;
+        let (mut a, mut b) = (vec![[0.0; 3]; n], vec![[0.0; 3]; n]);
+        let direct =
+            SizeWeighted::interpolate_vectors(&p, &index, &[&u, &bad], &mut [&mut a, &mut b]);
+        let kept = SizeWeighted::interpolate_vectors_with(
+            &mut lists,
+            &p,
+            &index,
+            &[&u, &bad],
+            &mut [&mut a, &mut b],
+        );
+        assert!(direct.is_err());
+        assert_eq!(format!("{kept:?}"), format!("{direct:?}"));
     }
 
     /// The box cell holding `x`, -1 outside (not on this rank).
