@@ -56,8 +56,8 @@ pub const FRAMES: usize = 40;
 
 /// The five pipelines: `centre` + cellValue (stock CFDEM, with `diffusion`'s alphaMin),
 /// `diffusion` + cellValue, `diffusion` + sizeWeighted (the paper's pair) searched anew, the
-/// same with the candidates kept between steps (the coupled solver's way; its interpolation
-/// stage is the mean step of a cycle of [`FRAMES`] steps in which every particle moves
+/// same with the candidates kept between steps (the coupled solver's way; each of its stages is
+/// the mean step of a cycle of [`FRAMES`] whole steps in which every particle moves
 /// [`TRAVEL_PER_STEP`] cells a step, out and back, so that the lists found again as particles
 /// leave their skin are counted), and `diffusion` + cellValue with the exchange fields
 /// smoothed too (`smoothExchange yes`, the default: Ksl and Ksl Us diffused like the voidage,
@@ -129,78 +129,85 @@ pub fn measure(
     let mut best = [[f64::INFINITY; 4]; 5];
     for _ in 0..reps {
         for (p, &(_, interpolation)) in pipelines.iter().enumerate() {
-            let t0 = Instant::now();
-            if p == 0 {
-                centre.compute(particles, &view, &mut alpha, &mut alpha_p)?;
+            // The kept-candidates pipeline runs a cycle of moving steps, the others the scene.
+            let steps = if interpolation == Interpolation::SizeWeightedKept {
+                &frame_views[..]
             } else {
-                diffusion[p - 1].compute_on(
-                    particles,
-                    &dmesh,
-                    &mut SerialHalo,
-                    &mut alpha,
-                    &mut alpha_p,
-                )?;
-            }
-            let t1 = Instant::now();
-            match interpolation {
-                Interpolation::CellValue => {
-                    cell_value_vector(particles.cells, &u, &mut u_p)?;
-                    cell_value_vector(particles.cells, &grad_p, &mut grad_p_p)?;
+                std::slice::from_ref(particles)
+            };
+            let mut sums = [std::time::Duration::ZERO; 4];
+            for particles in steps {
+                let t0 = Instant::now();
+                if p == 0 {
+                    centre.compute(particles, &view, &mut alpha, &mut alpha_p)?;
+                } else {
+                    diffusion[p - 1].compute_on(
+                        particles,
+                        &dmesh,
+                        &mut SerialHalo,
+                        &mut alpha,
+                        &mut alpha_p,
+                    )?;
                 }
-                Interpolation::SizeWeighted => SizeWeighted::interpolate_vectors(
-                    particles,
-                    &index,
-                    &[&u, &grad_p],
-                    &mut [&mut u_p, &mut grad_p_p],
-                )?,
-                Interpolation::SizeWeightedKept => {
-                    for frame in &frame_views {
-                        SizeWeighted::interpolate_vectors_with(
-                            &mut candidates,
-                            frame,
-                            &index,
-                            &[&u, &grad_p],
-                            &mut [&mut u_p, &mut grad_p_p],
-                        )?;
+                let t1 = Instant::now();
+                match interpolation {
+                    Interpolation::CellValue => {
+                        cell_value_vector(particles.cells, &u, &mut u_p)?;
+                        cell_value_vector(particles.cells, &grad_p, &mut grad_p_p)?;
                     }
+                    Interpolation::SizeWeighted => SizeWeighted::interpolate_vectors(
+                        particles,
+                        &index,
+                        &[&u, &grad_p],
+                        &mut [&mut u_p, &mut grad_p_p],
+                    )?,
+                    Interpolation::SizeWeightedKept => SizeWeighted::interpolate_vectors_with(
+                        &mut candidates,
+                        particles,
+                        &index,
+                        &[&u, &grad_p],
+                        &mut [&mut u_p, &mut grad_p_p],
+                    )?,
+                }
+                let t2 = Instant::now();
+                let at = FluidAtParticles {
+                    velocity: &u_p,
+                    fluid_fraction: &alpha_p,
+                    pressure_gradient: &grad_p_p,
+                    fluid_acceleration: &[],
+                };
+                let mut out = ForceOutputs {
+                    total: &mut total,
+                    drag: &mut drag,
+                    drag_coefficient: &mut k,
+                    exchange_explicit: &mut explicit,
+                };
+                compute_forces(&mut models, &fluid, particles, &at, 1e-4, &mut out)?;
+                let t3 = Instant::now();
+                exchange_fields(
+                    particles,
+                    &view,
+                    &k,
+                    &explicit,
+                    &mut ksl,
+                    &mut us,
+                    &mut source,
+                )?;
+                if smooth_exchange(p) {
+                    diffusion[p - 1].smooth_exchange_on(
+                        &dmesh,
+                        &mut SerialHalo,
+                        &mut ksl,
+                        &mut us,
+                    )?;
+                }
+                let t4 = Instant::now();
+                for (sum, t) in sums.iter_mut().zip([t1 - t0, t2 - t1, t3 - t2, t4 - t3]) {
+                    *sum += t;
                 }
             }
-            let t2 = Instant::now();
-            let interpolation_steps = if interpolation == Interpolation::SizeWeightedKept {
-                FRAMES as u32
-            } else {
-                1
-            };
-            let at = FluidAtParticles {
-                velocity: &u_p,
-                fluid_fraction: &alpha_p,
-                pressure_gradient: &grad_p_p,
-                fluid_acceleration: &[],
-            };
-            let mut out = ForceOutputs {
-                total: &mut total,
-                drag: &mut drag,
-                drag_coefficient: &mut k,
-                exchange_explicit: &mut explicit,
-            };
-            compute_forces(&mut models, &fluid, particles, &at, 1e-4, &mut out)?;
-            let t3 = Instant::now();
-            exchange_fields(
-                particles,
-                &view,
-                &k,
-                &explicit,
-                &mut ksl,
-                &mut us,
-                &mut source,
-            )?;
-            if smooth_exchange(p) {
-                diffusion[p - 1].smooth_exchange_on(&dmesh, &mut SerialHalo, &mut ksl, &mut us)?;
-            }
-            let t4 = Instant::now();
-            let stages = [t1 - t0, (t2 - t1) / interpolation_steps, t3 - t2, t4 - t3];
-            for (b, t) in best[p].iter_mut().zip(stages) {
-                *b = b.min(t.as_secs_f64() * 1e6);
+            for (b, t) in best[p].iter_mut().zip(sums) {
+                *b = b.min(t.as_secs_f64() * 1e6 / steps.len() as f64);
             }
         }
     }

@@ -761,9 +761,9 @@ fn step_table(out: &mut String, costs: &[coupling_step::StepCost], diffusion: &s
          of the same repetitions, the pipelines interleaved. `sizeWeighted` is timed twice: \
          searched anew each step, and with each particle's candidate centres kept between steps \
          (as the coupled solver does; a list holds the centres within 1.25 r and is found again \
-         when the particle has moved about a quarter radius), whose interpolation is the mean \
-         step of a cycle of {frames} steps in which every particle moves {travel} cells a step, \
-         out and back; the two give the same values to the bit. The particles are in random order \
+         when the particle has moved about a quarter radius); that row's stages are the mean \
+         step of a cycle of {frames} whole steps in which every particle moves {travel} cells a \
+         step, out and back. The two give the same values to the bit. The particles are in random order \
          with respect to the cells, as LIGGGHTS' tag order is after mixing; the solver's field \
          work and the hand-over to LIGGGHTS, the same for every model, are not included.\n\n\
          | pipeline | voidage us | interpolation us | forces us | exchange us | step us | x first row |\n\

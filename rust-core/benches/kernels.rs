@@ -838,6 +838,33 @@ fn grid_sweep(c: &mut Criterion) {
             });
         });
     }
+    // The dense scene moving as in a coupled run (every particle 0.05 h a step, a 40-step
+    // cycle out and back, one call per step): what the static calls above do not see of the
+    // work that follows the particles (Gamma, its reach, the conductances).
+    {
+        let frames = moving_frames(&mesh, &cl, 0.05 * H, 40, &mut rng);
+        let views: Vec<_> = frames.iter().map(Cloud::view).collect();
+        let dmesh = DiffusionMesh::new(&mesh.topology(), &ProcessorFaces::default()).unwrap();
+        let mut model =
+            DiffusionVoidage::new(0.01, 1.5, 0.2, 1, DiffusionForm::Conservative).unwrap();
+        let mut alpha = vec![0.0; mesh.n_cells()];
+        let mut pa = vec![0.0; cl.len()];
+        let mut t = 0;
+        g.bench_function(
+            BenchmarkId::from_parameter("grid_conservative_moving"),
+            |b| {
+                b.iter(|| {
+                    let p = &views[t % views.len()];
+                    t += 1;
+                    black_box(
+                        model
+                            .compute_on(p, &dmesh, &mut SerialHalo, &mut alpha, &mut pa)
+                            .unwrap(),
+                    )
+                });
+            },
+        );
+    }
     let cases = [
         ("grid", mesh.topology(), DiffusionForm::Paper),
         ("grid_general", unequal, DiffusionForm::Conservative),

@@ -116,6 +116,78 @@ impl TensorGrid {
         self.extents
     }
 
+    /// The fixpoint of reach[n] >= reach[c] - 1 over the grid's faces (the Gamma regions'
+    /// reach: the largest of layers_p - graph distance from seed p, -1 outside every region).
+    /// On a grid the graph distance is the L1 distance of the (i, j, k) indices, so the
+    /// fixpoint is a max-plus transform that separates by axis: along each axis a forward and
+    /// a backward pass, reach = max(reach, reach of the previous cell - 1). That is six passes
+    /// in memory order, the y and z ones over whole rows and planes at a time, where the
+    /// face-by-face spreading visits each covered cell's neighbours through the face rows. The
+    /// fixpoint is unique, so the values are those of any other way to it.
+    pub(crate) fn spread_reach(&self, reach: &mut [i32]) {
+        for (&stride, &extent) in self.strides.iter().zip(&self.extents) {
+            if stride == 0 {
+                continue;
+            }
+            if stride == 1 {
+                // Along x each line is a chain of dependent maxima: eight lines at a time, so
+                // that eight chains run side by side (the lines left over one by one).
+                const LINES: usize = 8;
+                let mut groups = reach.chunks_exact_mut(LINES * extent);
+                for group in &mut groups {
+                    let mut run: [i32; LINES] = std::array::from_fn(|t| group[t * extent]);
+                    for m in 1..extent {
+                        for (t, run) in run.iter_mut().enumerate() {
+                            let r = &mut group[t * extent + m];
+                            *run = (*r).max(*run - 1);
+                            *r = *run;
+                        }
+                    }
+                    let mut run: [i32; LINES] =
+                        std::array::from_fn(|t| group[t * extent + extent - 1]);
+                    for m in (0..extent - 1).rev() {
+                        for (t, run) in run.iter_mut().enumerate() {
+                            let r = &mut group[t * extent + m];
+                            *run = (*r).max(*run - 1);
+                            *r = *run;
+                        }
+                    }
+                }
+                for line in groups.into_remainder().chunks_exact_mut(extent) {
+                    let mut run = line[0];
+                    for r in &mut line[1..] {
+                        run = (*r).max(run - 1);
+                        *r = run;
+                    }
+                    let mut run = line[extent - 1];
+                    for r in line[..extent - 1].iter_mut().rev() {
+                        run = (*r).max(run - 1);
+                        *r = run;
+                    }
+                }
+                continue;
+            }
+            // Blocks of `extent` slices of `stride` cells: the lines along this axis run
+            // across the slices of a block.
+            for block in reach.chunks_exact_mut(stride * extent) {
+                for m in 1..extent {
+                    let (before, after) = block.split_at_mut(stride * m);
+                    let previous = &before[stride * (m - 1)..];
+                    for (r, &p) in after[..stride].iter_mut().zip(previous) {
+                        *r = (*r).max(p - 1);
+                    }
+                }
+                for m in (0..extent - 1).rev() {
+                    let (before, after) = block.split_at_mut(stride * (m + 1));
+                    let current = &mut before[stride * m..];
+                    for (r, &n) in current.iter_mut().zip(&after[..stride]) {
+                        *r = (*r).max(n - 1);
+                    }
+                }
+            }
+        }
+    }
+
     /// Largest stride: the padding on each side of the gathered arrays.
     fn pad(&self) -> usize {
         self.strides[2].max(self.strides[1]).max(self.strides[0])
