@@ -1828,6 +1828,31 @@ mod tests {
     /// sweep to round-off, conserve the volume and stay non-negative. The test fails when a
     /// plane of several conductances is taken as uniform (the classification ignores the z
     /// faces below a plane), or when a general plane reads a neighbour off by one row.
+    /// `conservative` over `field` face by face (no cell rows, a fresh scratch, tau 3e-4, one
+    /// sub-step at least): the reference the grid sweeps are held to.
+    fn face_sweep(
+        topo: &MeshTopology,
+        processor: &ProcessorFaces,
+        halo: &mut dyn Halo,
+        gamma: &[f64],
+        field: &mut [f64],
+    ) {
+        diffuse(
+            topo,
+            processor,
+            None,
+            halo,
+            gamma,
+            None,
+            DiffusionForm::Conservative,
+            3e-4,
+            1,
+            field,
+            &mut DiffusionScratch::new(),
+        )
+        .unwrap();
+    }
+
     #[test]
     fn plane_sweep_equals_the_face_sweep_to_round_off() {
         use super::super::halo::DiffusionMesh;
@@ -1874,20 +1899,13 @@ mod tests {
             assert_eq!((scratch.plane_sweeps(), scratch.uniform_sweeps()), (1, 0));
             for j in 0..4 {
                 let mut faces = component(j);
-                diffuse(
+                face_sweep(
                     &topo,
                     &ProcessorFaces::default(),
-                    None,
                     &mut SerialHalo,
                     &gamma,
-                    None,
-                    DiffusionForm::Conservative,
-                    3e-4,
-                    1,
                     &mut faces,
-                    &mut DiffusionScratch::new(),
-                )
-                .unwrap();
+                );
                 let largest = faces.iter().fold(0.0_f64, |a, v| a.max(v.abs()));
                 let (before, after) = (
                     total(&component(j), &m.volumes),
@@ -1967,20 +1985,7 @@ mod tests {
             assert!(scratch.rate.iter().all(|&r| r == 0.0));
             for j in [0, 1, 2, 3] {
                 let mut faces: Vec<f64> = start.iter().map(|e| e[j]).collect();
-                diffuse(
-                    &topo,
-                    &processor,
-                    None,
-                    &mut FixedHalo,
-                    gamma,
-                    None,
-                    DiffusionForm::Conservative,
-                    3e-4,
-                    1,
-                    &mut faces,
-                    &mut DiffusionScratch::new(),
-                )
-                .unwrap();
+                face_sweep(&topo, &processor, &mut FixedHalo, gamma, &mut faces);
                 let largest = faces.iter().fold(0.0_f64, |a, v| a.max(v.abs()));
                 for (c, (f, g)) in faces.iter().zip(&four).enumerate() {
                     assert!(

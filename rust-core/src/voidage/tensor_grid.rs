@@ -592,18 +592,17 @@ impl GridScratch {
         steps: usize,
     ) {
         let extents = grid.extents;
-        self.walled_in(extents, field);
         let (kinds, conductance) = (&self.plane_conductance, &self.walled_conductance);
-        walled_substeps::<N>(
+        walled_substeps(
             &mut self.walled,
             extents,
+            field,
             steps,
             |source, out, z| match kinds[z - 1] {
                 Some(k) => uniform_plane(source, out, extents, z, k * s),
                 None => general_plane(source, out, conductance, extents, z, s),
             },
         );
-        self.walled_out(extents, field);
         self.plane_sweeps += 1;
     }
 
@@ -637,11 +636,9 @@ impl GridScratch {
         steps: usize,
     ) {
         let extents = grid.extents;
-        self.walled_in(extents, field);
-        walled_substeps::<N>(&mut self.walled, extents, steps, |source, out, z| {
+        walled_substeps(&mut self.walled, extents, field, steps, |source, out, z| {
             uniform_plane(source, out, extents, z, ks);
         });
-        self.walled_out(extents, field);
         self.uniform_sweeps += 1;
     }
 
@@ -691,7 +688,7 @@ impl GridScratch {
                 }
                 (c, w, ghosts)
             }));
-        self.walled_in(extents, field);
+        walled_in(&mut self.walled, extents, field);
         grow(&mut self.processor_view, N * field.len());
         let view = self.processor_view[..N * field.len()]
             .as_chunks_mut::<N>()
@@ -723,36 +720,7 @@ impl GridScratch {
             mirror_ends(out, extents);
             std::mem::swap(current, next);
         }
-        self.walled_out(extents, field);
-    }
-
-    /// Grows the two walled buffers to `extents` and `N` components and lays `field` into the
-    /// first with its ghosts set. They only grow, so that the voidage (one component) and the
-    /// exchange fields (four) of a coupling step share them without zeroing 2.3 MB a step on
-    /// the dense scene; what a longer layout left in the ghosts along the edges is read only
-    /// for the x ghosts that the mirror overwrites.
-    fn walled_in<const N: usize>(&mut self, extents: [usize; 3], field: &[[f64; N]]) {
-        let [ex, ey, ez] = extents;
-        let sz = (ex + 2) * (ey + 2);
-        for buffer in &mut self.walled {
-            grow(buffer, N * sz * (ez + 2));
-        }
-        let start = self.walled[0].as_chunks_mut::<N>().0;
-        lay_walled(start, field, extents);
-        for z in 1..=ez {
-            mirror_plane(start, z, extents);
-        }
-        mirror_ends(start, extents);
-    }
-
-    /// The cells of the first walled buffer back into `field`.
-    fn walled_out<const N: usize>(&mut self, extents: [usize; 3], field: &mut [[f64; N]]) {
-        let ex = extents[0];
-        let end = self.walled[0].as_chunks::<N>().0;
-        for (row, values) in field.chunks_exact_mut(ex).enumerate() {
-            let first = walled_row(extents, row);
-            values.copy_from_slice(&end[first..first + ex]);
-        }
+        walled_out(&self.walled, extents, field);
     }
 
     /// The field in `source` and `next` sized alike, for the sweeps that keep the field in
@@ -813,17 +781,48 @@ fn lay_walled<const N: usize>(walled: &mut [[f64; N]], cells: &[[f64; N]], exten
     }
 }
 
-/// `steps` sub-steps from the walled grid `walled[0]` (where they also end): each makes every
-/// plane z of the other buffer with `plane(source, out, z)`, mirrors that plane's ghosts while
-/// it is in the L1 cache (a pass over all ghosts after the sub-step took 8 % of the call),
-/// then the two z ghost planes.
+/// Grows the two walled buffers to `extents` and `N` components and lays `field` into the
+/// first with its ghosts set. They only grow, so that the voidage (one component) and the
+/// exchange fields (four) of a coupling step share them without zeroing 2.3 MB a step on the
+/// dense scene; what a longer layout left in the ghosts along the edges is read only for the x
+/// ghosts that the mirror overwrites.
+fn walled_in<const N: usize>(walled: &mut [Vec<f64>; 2], extents: [usize; 3], field: &[[f64; N]]) {
+    let [ex, ey, ez] = extents;
+    let sz = (ex + 2) * (ey + 2);
+    for buffer in walled.iter_mut() {
+        grow(buffer, N * sz * (ez + 2));
+    }
+    let start = walled[0].as_chunks_mut::<N>().0;
+    lay_walled(start, field, extents);
+    for z in 1..=ez {
+        mirror_plane(start, z, extents);
+    }
+    mirror_ends(start, extents);
+}
+
+/// The cells of the first walled buffer back into `field`.
+fn walled_out<const N: usize>(walled: &[Vec<f64>; 2], extents: [usize; 3], field: &mut [[f64; N]]) {
+    let ex = extents[0];
+    let end = walled[0].as_chunks::<N>().0;
+    for (row, values) in field.chunks_exact_mut(ex).enumerate() {
+        let first = walled_row(extents, row);
+        values.copy_from_slice(&end[first..first + ex]);
+    }
+}
+
+/// `steps` sub-steps of `field` on the walled grid, laid into `walled[0]` (where they also end)
+/// and back: each makes every plane z of the other buffer with `plane(source, out, z)`,
+/// mirrors that plane's ghosts while it is in the L1 cache (a pass over all ghosts after the
+/// sub-step took 8 % of the call), then the two z ghost planes.
 fn walled_substeps<const N: usize>(
     walled: &mut [Vec<f64>; 2],
     extents: [usize; 3],
+    field: &mut [[f64; N]],
     steps: usize,
     mut plane: impl FnMut(&[[f64; N]], &mut [[f64; N]], usize),
 ) {
-    let [current, next] = walled;
+    walled_in(walled, extents, field);
+    let [current, next] = &mut *walled;
     for _ in 0..steps {
         let (source, out) = (current.as_chunks::<N>().0, next.as_chunks_mut::<N>().0);
         for z in 1..=extents[2] {
@@ -833,6 +832,7 @@ fn walled_substeps<const N: usize>(
         mirror_ends(out, extents);
         std::mem::swap(current, next);
     }
+    walled_out(walled, extents, field);
 }
 
 /// Plane `z` (1 to n_z in the walled grid) of a uniform sub-step: a_c (1 - 6 k s) + k s
