@@ -7,6 +7,7 @@ use super::smoothing::{diffuse, plan_diffusion, run_diffusion};
 pub use super::smoothing::{
     smooth_field, DiffusionForm, DiffusionScratch, MeshTopology, MAX_SUBSTEPS, STABILITY_SAFETY,
 };
+use super::tensor_grid::CoverScratch;
 use super::VoidageReport;
 use crate::error::{
     check_finite, check_finite3, check_len, check_open, first_non_finite, CouplingError, Result,
@@ -91,6 +92,10 @@ pub struct DiffusionVoidage {
     halo_local: Vec<f64>,
     halo_remote: Vec<f64>,
     buckets: Vec<Vec<u32>>,
+    /// Host cells of the coarse particles of the call, in particle order: Gamma's seeds.
+    seed_cells: Vec<u32>,
+    /// The same for one size class of `perClass`.
+    class_seed_cells: Vec<u32>,
     /// What `gamma` was made from, and its version.
     gamma_origin: GammaOrigin,
     /// `exchange` is zero in every cell (kept so by the composed `smoothExchange`).
@@ -152,6 +157,8 @@ impl DiffusionVoidage {
             halo_local: Vec::new(),
             halo_remote: Vec::new(),
             buckets: Vec::new(),
+            seed_cells: Vec::new(),
+            class_seed_cells: Vec::new(),
             gamma_origin: GammaOrigin::default(),
             exchange_is_zero: false,
             scratch: DiffusionScratch::new(),
@@ -291,10 +298,17 @@ impl DiffusionVoidage {
         // the diffusion: it is signalled to every rank through the d_max reduction (+inf), so that
         // all ranks return the error before any other collective call. A serial run without a
         // coarse particle leaves the check to the bounding (the same error, no diffusion before).
-        let coarse_d_max = (0..particles.len())
-            .filter(|&i| coarse(i))
-            .map(|i| particles.diameter(i))
-            .fold(0.0_f64, f64::max);
+        // One pass finds the largest coarse diameter and lists the coarse particles' cells, the
+        // seeds of Gamma's regions (the particle test gathers each host cell's size, so it is
+        // made once a call, not again for the seeds).
+        self.seed_cells.clear();
+        let mut coarse_d_max = 0.0_f64;
+        for i in 0..particles.len() {
+            if coarse(i) {
+                coarse_d_max = coarse_d_max.max(particles.diameter(i));
+                self.seed_cells.push(particles.cells[i] as u32);
+            }
+        }
         let bad_cell = if coarse_d_max == 0.0 && processor.is_empty() {
             None
         } else {
@@ -332,13 +346,12 @@ impl DiffusionVoidage {
                 DiffusionForm::Paper | DiffusionForm::Conservative => {
                     let tau = self.tau_for(d_max);
                     build_gamma(
-                        particles,
                         topology,
                         processor,
                         adjacency,
                         halo,
                         tau,
-                        coarse,
+                        &self.seed_cells,
                         &mut self.reach,
                         &mut self.gamma,
                         (&mut self.halo_local, &mut self.halo_remote),
@@ -686,6 +699,8 @@ impl DiffusionVoidage {
         }
         if self.class_of.len() != n_particles {
             self.class_of.resize(n_particles, usize::MAX);
+            self.seed_cells.reserve(n_particles);
+            self.class_seed_cells.reserve(n_particles);
             if self.form == DiffusionForm::PerClass {
                 // perClass lists every diameter before merging them into classes.
                 self.classes.reserve(n_particles);
@@ -785,15 +800,19 @@ impl DiffusionVoidage {
             for (x, v) in self.class_field.iter_mut().zip(topology.cell_volumes) {
                 *x /= v;
             }
-            let class_of = &self.class_of;
+            self.class_seed_cells.clear();
+            for i in 0..particles.len() {
+                if self.class_of[i] == k && coarse(i) {
+                    self.class_seed_cells.push(particles.cells[i] as u32);
+                }
+            }
             build_gamma(
-                particles,
                 topology,
                 processor,
                 adjacency,
                 halo,
                 tau,
-                |i| class_of[i] == k && coarse(i),
+                &self.class_seed_cells,
                 &mut self.reach,
                 &mut self.gamma,
                 (&mut self.halo_local, &mut self.halo_remote),
@@ -817,15 +836,15 @@ impl DiffusionVoidage {
                 *t += x;
             }
         }
-        // Gamma for smoothing other fields: union of the coarse regions, largest tau.
+        // Gamma for smoothing other fields: union of the coarse regions (the seeds `run`
+        // listed), largest tau.
         build_gamma(
-            particles,
             topology,
             processor,
             adjacency,
             halo,
             tau_max,
-            coarse,
+            &self.seed_cells,
             &mut self.reach,
             &mut self.gamma,
             (&mut self.halo_local, &mut self.halo_remote),
@@ -885,19 +904,28 @@ fn exchange_overflow(exchange: &[[f64; 4]], cell: usize) -> CouplingError {
     CouplingError::NonFinite { what, index: cell }
 }
 
-/// The seeds (host cell, face layers of the region) that the Gamma held was made from, and a
-/// version counted up at every change of Gamma, by which the diffusion plans know their
+/// The seeds (host cells, face layers of the regions) that the Gamma held was made from, and a
+/// version counted up at every change of Gamma's values, by which the diffusion plans know their
 /// conductances are still those of this Gamma.
 #[derive(Debug, Clone, Default)]
 struct GammaOrigin {
-    /// Mesh of `seeds` (`None`: not comparable, rebuild).
+    /// Mesh of the seeds (`None`: not comparable, rebuild).
     mesh: Option<u64>,
-    seeds: Vec<(u32, i32)>,
-    /// Bits of the kernel's standard deviation the layers of `seeds` were counted for, m.
+    /// The seeds' host cells, in particle order.
+    cells: Vec<u32>,
+    /// Each seed's face layers, counted for `sigma`.
+    layers: Vec<i32>,
+    /// Bits of the kernel's standard deviation `layers` were counted for, m.
     sigma: u64,
-    /// The seeds of the call being made.
-    next: Vec<(u32, i32)>,
+    /// The layers of the call being made, when only sigma changed.
+    next_layers: Vec<i32>,
     version: u64,
+    /// Times the regions were made again (whether or not Gamma's values changed).
+    rebuilds: u64,
+    /// Scratch of the grid's cover test.
+    cover: CoverScratch,
+    /// Rebuilds the cover test settled (Gamma diffusive everywhere, no spreading).
+    covers_shown: u64,
 }
 
 impl GammaOrigin {
@@ -916,7 +944,8 @@ fn is_coarse(particles: &ParticleView, topology: &MeshTopology, threshold: f64, 
     }
 }
 
-/// Gamma = 1 within the layers of the selected particles' regions, 0.001 elsewhere.
+/// Gamma = 1 within the layers of the regions of the seeds in `seed_cells` (the host cells of
+/// the selected particles, in particle order), 0.001 elsewhere.
 ///
 /// `reach[c]` = max over selected particles p of (layers_p - graph distance from host_p to c)
 /// (-1: outside every region): the fixpoint of relaxing reach[n] >= reach[p] - 1 over the faces,
@@ -925,13 +954,12 @@ fn is_coarse(particles: &ParticleView, topology: &MeshTopology, threshold: f64, 
 /// changes. The fixpoint is unique, so it does not depend on the decomposition. Collective.
 #[allow(clippy::too_many_arguments)]
 fn build_gamma(
-    particles: &ParticleView,
     topology: &MeshTopology,
     processor: &ProcessorFaces,
     adjacency: Option<&CellFaces>,
     halo: &mut dyn Halo,
     tau: f64,
-    selected: impl Fn(usize) -> bool,
+    seed_cells: &[u32],
     reach: &mut [i32],
     gamma: &mut [f64],
     (local, remote): (&mut Vec<f64>, &mut Vec<f64>),
@@ -948,39 +976,39 @@ fn build_gamma(
     let same_mesh = mesh.is_some() && origin.mesh == mesh;
     // A seed's layers follow from its cell and sigma on the mesh: with the sigma of the seeds
     // held, the same cells in the same order are the same seeds, without a division each.
-    let same_cells = same_mesh && origin.sigma == sigma.to_bits() && {
-        let mut held = origin.seeds.iter();
-        (0..particles.len()).filter(|&i| selected(i)).all(|i| {
-            held.next()
-                .is_some_and(|&(c, _)| c as i32 == particles.cells[i])
-        }) && held.next().is_none()
-    };
-    let unchanged = same_cells || {
-        origin.next.clear();
-        for i in (0..particles.len()).filter(|&i| selected(i)) {
-            let c = particles.cells[i] as usize;
-            let layers = (3.0_f64.sqrt() * REGION_SIGMAS * sigma / topology.cell_size[c])
-                .ceil()
-                .min(MAX_LAYERS) as i32;
-            origin.next.push((c as u32, layers));
-        }
-        same_mesh && origin.next == origin.seeds
-    };
+    let same_cells = same_mesh && origin.cells == seed_cells;
+    let unchanged = same_cells
+        && (origin.sigma == sigma.to_bits() || {
+            region_layers(topology, sigma, seed_cells, &mut origin.next_layers);
+            origin.next_layers == origin.layers
+        });
     let keep = if processor.is_empty() {
         unchanged
     } else {
         halo.reduce_max(f64::from(u8::from(!unchanged))) == 0.0
     };
-    // Kept, the seeds held are also those of this sigma.
-    origin.sigma = sigma.to_bits();
     if keep {
+        // Kept, the seeds held are also those of this sigma.
+        origin.sigma = sigma.to_bits();
         return;
     }
-    if !same_cells {
-        origin.seeds.clone_from(&origin.next);
-    }
+    origin.cells.clear();
+    origin.cells.extend_from_slice(seed_cells);
+    region_layers(topology, sigma, seed_cells, &mut origin.layers);
+    origin.sigma = sigma.to_bits();
     origin.mesh = mesh;
-    origin.version += 1;
+    origin.rebuilds += 1;
+    // A serial grid whose every block holds a seed is covered (a dense scene): Gamma is
+    // diffusive everywhere, and only the sign of the reach would have been used.
+    let covered = processor.is_empty()
+        && adjacency
+            .and_then(CellFaces::grid)
+            .is_some_and(|grid| grid.seeds_cover(&origin.cells, &origin.layers, &mut origin.cover));
+    if covered {
+        origin.covers_shown += 1;
+        set_gamma(gamma, |_| GAMMA_DIFFUSE, origin);
+        return;
+    }
     reach.fill(-1);
     let mut top = -1;
     for b in buckets.iter_mut() {
@@ -998,7 +1026,7 @@ fn build_gamma(
             }
         }
     };
-    for &(c, layers) in &origin.seeds {
+    for (&c, &layers) in origin.cells.iter().zip(&origin.layers) {
         seed(c as usize, layers, reach, buckets);
         top = top.max(layers);
     }
@@ -1027,8 +1055,53 @@ fn build_gamma(
             break;
         }
     }
-    for (g, &r) in gamma.iter_mut().zip(reach.iter()) {
-        *g = if r >= 0 { GAMMA_DIFFUSE } else { GAMMA_PCM };
+    set_gamma(
+        gamma,
+        |c| {
+            if reach[c] >= 0 {
+                GAMMA_DIFFUSE
+            } else {
+                GAMMA_PCM
+            }
+        },
+        origin,
+    );
+}
+
+/// Writes `value(c)` into `gamma[c]`, counting up the version only if a value changed: seeds that
+/// moved often leave the same Gamma (a dense bed covers its cells either way), and then the
+/// plans keep their conductances without comparing Gamma cell by cell again.
+fn set_gamma(gamma: &mut [f64], value: impl Fn(usize) -> f64, origin: &mut GammaOrigin) {
+    let mut changed = false;
+    for (c, g) in gamma.iter_mut().enumerate() {
+        let v = value(c);
+        changed |= g.to_bits() != v.to_bits();
+        *g = v;
+    }
+    if changed {
+        origin.version += 1;
+    }
+}
+
+/// Each seed's face layers, ceil(sqrt 3 REGION_SIGMAS sigma / h_c) for its cell c (at most
+/// MAX_LAYERS), into `layers`. Consecutive seeds in cells of one size (every cell of a box
+/// mesh) share one division.
+fn region_layers(topology: &MeshTopology, sigma: f64, cells: &[u32], layers: &mut Vec<i32>) {
+    layers.clear();
+    let mut last: Option<(u64, i32)> = None;
+    for &c in cells {
+        let h = topology.cell_size[c as usize];
+        let l = match last {
+            Some((bits, l)) if bits == h.to_bits() => l,
+            _ => {
+                let l = (3.0_f64.sqrt() * REGION_SIGMAS * sigma / h)
+                    .ceil()
+                    .min(MAX_LAYERS) as i32;
+                last = Some((h.to_bits(), l));
+                l
+            }
+        };
+        layers.push(l);
     }
 }
 
@@ -1223,6 +1296,27 @@ mod tests {
             .compute(&cloud.view(), &m.topology(), &mut alpha, &mut pa)
             .unwrap();
         (alpha, pa, rep)
+    }
+
+    /// Particles of diameter `d` in `cells`, through the model on the owned mesh `mesh` of `m`:
+    /// (the particles, alpha_f, the particles' alpha_f).
+    fn on_owned_mesh(
+        model: &mut DiffusionVoidage,
+        m: &BoxMesh,
+        mesh: &crate::voidage::DiffusionMesh,
+        cells: &[[usize; 3]],
+        d: f64,
+    ) -> (Cloud, Vec<f64>, Vec<f64>) {
+        let mut cloud = Cloud::new();
+        for &ijk in cells {
+            cloud.push(m, ijk, d);
+        }
+        let mut alpha = vec![0.0; m.volumes.len()];
+        let mut pa = vec![0.0; cells.len()];
+        model
+            .compute_on(&cloud.view(), mesh, &mut SerialHalo, &mut alpha, &mut pa)
+            .unwrap();
+        (cloud, alpha, pa)
     }
 
     fn conserved(alpha: &[f64], volumes: &[f64], rep: &VoidageReport) -> f64 {
@@ -1709,6 +1803,8 @@ mod tests {
             ([12, 1, 10], 4),
             ([30, 1, 1], 3),
             ([6, 6, 6], 40),
+            // Lines longer than the transform lays out across: one by one.
+            ([130, 3, 2], 12),
         ] {
             let m = BoxMesh::new(dims[0], dims[1], dims[2], 0.01);
             let topology = m.topology();
@@ -1741,7 +1837,7 @@ mod tests {
         };
         let mut model =
             DiffusionVoidage::new(0.05, 1.0, 0.2, 1, DiffusionForm::Conservative).unwrap();
-        let mut versions = Vec::new();
+        let mut rebuilds = Vec::new();
         for d in [[0.01, 0.01], [0.02, 0.01], [0.02, 0.01], [0.02, 0.001]] {
             let cloud = cloud(d);
             let mut alpha = vec![0.0; m.volumes.len()];
@@ -1764,10 +1860,97 @@ mod tests {
                 differ, 0,
                 "{d:?}: cells whose Gamma differs from a fresh model's"
             );
-            versions.push(model.gamma_origin.version);
+            rebuilds.push(model.gamma_origin.rebuilds);
         }
         let regions = |v: &[u64]| v.windows(2).map(|w| w[1] != w[0]).collect::<Vec<_>>();
-        assert_eq!(regions(&versions), [true, false, true], "{versions:?}");
+        assert_eq!(regions(&rebuilds), [true, false, true], "{rebuilds:?}");
+    }
+
+    #[test]
+    fn a_dense_scene_covered_by_blocks_gives_the_spread_regions_results() {
+        use crate::voidage::{DiffusionMesh, ProcessorFaces};
+        let m = BoxMesh::new(20, 18, 16, 0.01);
+        let mesh = DiffusionMesh::new(&m.topology(), &ProcessorFaces::default()).unwrap();
+        let mut rng = SplitMix64::new(17);
+        // 900 coarse particles of d = 2 h, 300 of them moved to a random cell on the second call:
+        // the regions cover the box, made again.
+        let mut cells: Vec<[usize; 3]> = (0..900)
+            .map(|_| random_cell(&mut rng, [20, 18, 16]))
+            .collect();
+        let mut model =
+            DiffusionVoidage::new(0.05, 1.5, 0.2, 1, DiffusionForm::Conservative).unwrap();
+        for call in 0..2 {
+            if call == 1 {
+                for c in cells.iter_mut().take(300) {
+                    *c = random_cell(&mut rng, [20, 18, 16]);
+                }
+            }
+            let (cloud, alpha, pa) = on_owned_mesh(&mut model, &m, &mesh, &cells, 0.02);
+            assert_eq!(model.gamma_origin.covers_shown, call + 1, "call {call}");
+            // The plain topology has no grid: its regions are spread face by face, and its
+            // sub-steps are the face sweep's (the uniform sweep's differ by round-off).
+            let mut spread =
+                DiffusionVoidage::new(0.05, 1.5, 0.2, 1, DiffusionForm::Conservative).unwrap();
+            let (expected, expected_pa, _) = run(&mut spread, &m, &cloud);
+            assert_eq!(spread.gamma_origin.covers_shown, 0);
+            assert_eq!(model.gamma(), spread.gamma(), "call {call}: Gamma");
+            assert!(model.gamma().iter().all(|&g| g == GAMMA_DIFFUSE));
+            assert_close(&alpha, &expected, 1e-13, "alpha_f");
+            assert_close(&pa, &expected_pa, 1e-13, "particle alpha_f");
+        }
+    }
+
+    #[test]
+    fn regions_made_again_to_the_same_gamma_keep_its_version() {
+        use crate::voidage::{DiffusionMesh, ProcessorFaces};
+        let m = BoxMesh::new(12, 12, 12, 0.01);
+        let mesh = DiffusionMesh::new(&m.topology(), &ProcessorFaces::default()).unwrap();
+        // Eight coarse particles whose regions (12 layers) cover the box, then one of them a
+        // cell further (the box still covered), then alone (its region ends inside the box).
+        let corners: Vec<[usize; 3]> = (0..8)
+            .map(|k| [2 + 7 * (k & 1), 2 + 7 * ((k >> 1) & 1), 2 + 7 * (k >> 2)])
+            .collect();
+        let mut moved = corners.clone();
+        moved[0] = [3, 2, 2];
+        let calls = [corners.clone(), moved, vec![corners[0]]];
+        let mut model =
+            DiffusionVoidage::new(0.05, 1.5, 0.2, 1, DiffusionForm::Conservative).unwrap();
+        let mut seen = Vec::new();
+        for cells in &calls {
+            let (cloud, alpha, pa) = on_owned_mesh(&mut model, &m, &mesh, cells, 0.02);
+            let mut fresh =
+                DiffusionVoidage::new(0.05, 1.5, 0.2, 1, DiffusionForm::Conservative).unwrap();
+            let (mut fresh_alpha, mut fresh_pa) = (alpha.clone(), pa.clone());
+            fresh
+                .compute_on(
+                    &cloud.view(),
+                    &mesh,
+                    &mut SerialHalo,
+                    &mut fresh_alpha,
+                    &mut fresh_pa,
+                )
+                .unwrap();
+            let bits = |v: &[f64]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+            assert_eq!(bits(&alpha), bits(&fresh_alpha), "{cells:?}: alpha_f");
+            assert_eq!(bits(&pa), bits(&fresh_pa), "{cells:?}: particle alpha_f");
+            assert_eq!(bits(model.gamma()), bits(fresh.gamma()), "{cells:?}: Gamma");
+            let covered = model
+                .gamma()
+                .iter()
+                .filter(|&&g| g == GAMMA_DIFFUSE)
+                .count();
+            let origin = &model.gamma_origin;
+            seen.push((origin.rebuilds, origin.version, covered));
+        }
+        let n = m.volumes.len();
+        let [(r0, v0, c0), (r1, v1, c1), (r2, v2, c2)] = seen[..] else {
+            unreachable!()
+        };
+        assert_eq!((c0, c1), (n, n), "the box covered: {seen:?}");
+        assert!(c2 < n, "a lone region ends inside the box: {seen:?}");
+        assert_eq!((r1, v1), (r0 + 1, v0), "made again, same Gamma: {seen:?}");
+        assert_eq!(r2, r1 + 1, "made again: {seen:?}");
+        assert!(v2 > v1, "another Gamma, another version: {seen:?}");
     }
 }
 
@@ -1940,19 +2123,19 @@ mod parallel_tests {
                 model
                     .compute_on(&view, mesh, halo, &mut a, &mut pa)
                     .unwrap();
-                out.push((a, model.gamma_origin.version));
+                out.push((a, model.gamma_origin.rebuilds));
             }
             out
         });
         for (rank, (global, out)) in results.iter().enumerate() {
-            let versions: Vec<u64> = out.iter().map(|(_, v)| *v).collect();
+            let rebuilds: Vec<u64> = out.iter().map(|(_, v)| *v).collect();
             assert_eq!(
-                versions[1], versions[0],
-                "rank {rank}: Gamma kept, {versions:?}"
+                rebuilds[1], rebuilds[0],
+                "rank {rank}: Gamma kept, {rebuilds:?}"
             );
             assert!(
-                versions[2] > versions[1],
-                "rank {rank}: Gamma rebuilt, {versions:?}"
+                rebuilds[2] > rebuilds[1],
+                "rank {rank}: Gamma rebuilt, {rebuilds:?}"
             );
             for (call, (a, _)) in out.iter().enumerate() {
                 for (l, &g) in global.iter().enumerate() {

@@ -33,6 +33,14 @@
 
 use super::smoothing::{grow, MeshTopology};
 
+/// Scratch of [`TensorGrid::seeds_cover`]: a flag per block and the block offset of each index
+/// along each axis.
+#[derive(Debug, Clone, Default)]
+pub(crate) struct CoverScratch {
+    blocks: Vec<bool>,
+    block_of: Vec<usize>,
+}
+
 /// The grid a mesh's internal faces form, when they do.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub(crate) struct TensorGrid {
@@ -114,6 +122,62 @@ impl TensorGrid {
     /// Cells along each axis (1 for a missing axis).
     pub(crate) fn extents(&self) -> [usize; 3] {
         self.extents
+    }
+
+    /// `true` if the regions of the seeds (host cell `cells[s]`, `layers[s]` face layers) cover
+    /// every cell, shown without spreading them: each axis is cut into as few blocks of at most
+    /// B cells as it takes, of sizes that differ by one at most, with B - 1 = the smallest
+    /// seed's layers / the number of axes. A seed then reaches every cell of its own block
+    /// (their L1 distance, the graph distance on a grid, is at most the number of axes times
+    /// B - 1), so the grid is covered when every block holds a seed. `false` says only that
+    /// this test does not show it. `blocks` is scratch. Its cost follows the seeds and the
+    /// blocks: for a dense scene it replaces the transform of [`TensorGrid::spread_reach`] when
+    /// only the sign of the reach is wanted.
+    pub(crate) fn seeds_cover(
+        &self,
+        cells: &[u32],
+        layers: &[i32],
+        scratch: &mut CoverScratch,
+    ) -> bool {
+        let axes = self.strides.iter().filter(|&&s| s != 0).count().max(1);
+        let Some(&fewest) = layers.iter().min() else {
+            return false;
+        };
+        let Ok(fewest) = usize::try_from(fewest) else {
+            return false;
+        };
+        let edge = fewest / axes + 1;
+        let [ex, ey, ez] = self.extents;
+        let per_axis = [ex, ey, ez].map(|e| e.div_ceil(edge));
+        let n_blocks = per_axis.iter().product::<usize>();
+        // Fewer seeds than blocks cannot hold one in each.
+        if cells.len() < n_blocks {
+            return false;
+        }
+        let CoverScratch { blocks, block_of } = scratch;
+        // Index i of an axis of e cells is in block i n / e of its n (blocks of floor(e / n) or
+        // ceil(e / n) <= B cells), each axis' entries multiplied by the blocks before it.
+        block_of.clear();
+        let mut weight = 1;
+        for (&e, &n) in self.extents.iter().zip(&per_axis) {
+            block_of.extend((0..e).map(|i| i * n / e * weight));
+            weight *= n;
+        }
+        let (along_x, rest) = block_of.split_at(ex);
+        let (along_y, along_z) = rest.split_at(ey);
+        blocks.clear();
+        blocks.resize(n_blocks, false);
+        // Cell c = i + n_x (j + n_y k); the quotients by the exact reciprocals, which cannot
+        // round across an integer: (c + 1/2) / n is at least 1 / (2 n) from one.
+        let (over_x, over_y) = (1.0 / ex as f64, 1.0 / ey as f64);
+        for &c in cells {
+            let c = c as usize;
+            let row = ((c as f64 + 0.5) * over_x) as usize;
+            let plane = ((row as f64 + 0.5) * over_y) as usize;
+            let (i, j) = (c - row * ex, row - plane * ey);
+            blocks[along_x[i] + along_y[j] + along_z[plane]] = true;
+        }
+        blocks.iter().all(|&b| b)
     }
 
     /// The fixpoint of reach[n] >= reach[c] - 1 over the grid's faces (the Gamma regions'
@@ -994,7 +1058,56 @@ fn sum_rates<const N: usize>(
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::test_util::BoxMesh;
+    use crate::test_util::{BoxMesh, SplitMix64};
+
+    #[test]
+    fn a_cover_shown_by_blocks_is_a_cover() {
+        let mut rng = SplitMix64::new(7);
+        let mut scratch = CoverScratch::default();
+        let mut shown = [0; 4];
+        for (d, dims) in [[13, 11, 9], [17, 1, 12], [40, 1, 1], [8, 8, 8]]
+            .into_iter()
+            .enumerate()
+        {
+            let m = BoxMesh::new(dims[0], dims[1], dims[2], 0.01);
+            let grid = TensorGrid::detect(&m.topology()).unwrap();
+            let n = m.volumes.len();
+            for trial in 0..300 {
+                // Seeds of 1-6 layers or more, from one to half the cells, at random cells.
+                let fewest = 1 + rng.below(6) as i32;
+                let count = 1 + rng.below(n as u64 / 2) as usize;
+                let cells: Vec<u32> = (0..count).map(|_| rng.below(n as u64) as u32).collect();
+                let layers: Vec<i32> = (0..count)
+                    .map(|s| {
+                        if s == 0 {
+                            fewest
+                        } else {
+                            fewest + rng.below(3) as i32
+                        }
+                    })
+                    .collect();
+                if !grid.seeds_cover(&cells, &layers, &mut scratch) {
+                    continue;
+                }
+                shown[d] += 1;
+                let mut reach = vec![-1; n];
+                for (&c, &l) in cells.iter().zip(&layers) {
+                    reach[c as usize] = reach[c as usize].max(l);
+                }
+                grid.spread_reach(&mut reach);
+                let outside = reach.iter().filter(|&&r| r < 0).count();
+                assert_eq!(
+                    outside, 0,
+                    "{dims:?}, trial {trial}: cells outside every region"
+                );
+            }
+        }
+        // Both answers come up for every grid, so the covers checked are not only the easy ones.
+        assert!(
+            shown.iter().all(|&k| (20..280).contains(&k)),
+            "covers shown: {shown:?}"
+        );
+    }
 
     #[test]
     fn a_box_is_a_grid_and_a_shuffled_or_partial_one_is_not() {
