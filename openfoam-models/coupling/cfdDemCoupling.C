@@ -23,6 +23,22 @@ namespace
         return n;
     }
 
+    // The diagnostics' keywords, checked before LIGGGHTS starts, and whether the DEM samples the
+    // contact force at every DEM step for sigmaColDem (demStepContactForce, default yes). That
+    // sample is an atom-style variable per particle and DEM step, about half of the DEM time of
+    // the binary pipe; a run that needs only the coupling-step sigmaCol can leave it out.
+    bool demStepContactForce(const Foam::dictionary& couplingDict)
+    {
+        using namespace Foam;
+        if (!couplingDict.found("diagnostics"))
+        {
+            return false;
+        }
+        const dictionary& diagnostics = couplingDict.subDict("diagnostics");
+        checkKeywords(diagnostics, couplingDiagnostics::keywords());
+        return diagnostics.getOrDefault<Switch>("demStepContactForce", true);
+    }
+
     Foam::fileName readScript(const Foam::dictionary& dict)
     {
         Foam::fileName script(dict.get<Foam::fileName>("demScript"));
@@ -76,14 +92,15 @@ namespace
     (
         const Foam::Time& runTime,
         bool implicitDrag,
-        bool diagnostics
+        bool demStepContactForce
     )
     {
         using namespace Foam;
         List<Pair<string>> vars;
         // The DEM-step contact force (fix contactForceDem of coupling.lmp) costs an atom-style
-        // variable evaluation per particle and DEM step: only runs with diagnostics read it.
-        vars.append(Pair<string>("contactForceDem", diagnostics ? "1" : "0"));
+        // variable evaluation per particle and DEM step: only runs whose diagnostics ask for it
+        // define it.
+        vars.append(Pair<string>("contactForceDem", demStepContactForce ? "1" : "0"));
         vars.append
         (
             Pair<string>
@@ -148,7 +165,7 @@ Foam::cfdDemCoupling::cfdDemCoupling
     dem_
     (
         readScript(dict_),
-        demVariables(mesh.time(), implicitDrag(), dict_.found("diagnostics")),
+        demVariables(mesh.time(), implicitDrag(), demStepContactForce(dict_)),
         implicitDrag(),
         couplingInterval_
     ),
@@ -189,6 +206,11 @@ Foam::cfdDemCoupling::cfdDemCoupling
     }
     if (dict_.found("diagnostics"))
     {
+        if (!demStepContactForce(dict_))
+        {
+            Info<< "Diagnostics: demStepContactForce off: no sigmaColDem columns (the DEM"
+                << " does not sample the contact force at every DEM step)" << nl;
+        }
         diagnostics_.reset
         (
             new couplingDiagnostics

@@ -12,9 +12,10 @@ Description
       sigmaCol_k (mean |contact force| / mean buoyant weight; 0 at the
       first step), wAxial_k (mean velocity along the axis, m/s), front_k
       and rear_k (max / min position along the axis, m), and when the DEM
-      script has the contactForceDem fix (liggghts-case/coupling.lmp)
-      sigmaColDem_k (as sigmaCol_k, with |contact force| sampled at every
-      DEM step and averaged over the CFD step);
+      script has the contactForceDem fix (liggghts-case/coupling.lmp, defined
+      unless demStepContactForce is no) sigmaColDem_k (as sigmaCol_k, with
+      |contact force| sampled at every DEM step and averaged over the CFD
+      step);
     - postProcessing/cfdDemCoupling/profiles/<time>.csv at profileTimes:
       z, solidFractionAxis, solidFractionSection, solidFraction_<k>.
 
@@ -30,6 +31,7 @@ Usage
         profileBinWidth  0.01;          // m
         axisRadius       0.01;          // m
         axisPoint        (0 0 0);       // m (optional)
+        demStepContactForce yes;        // sigmaColDem columns (optional)
     }
     \endverbatim
 
@@ -68,6 +70,16 @@ class couplingDiagnostics
     void openLog();
 
 public:
+
+    //- The keywords of the diagnostics dictionary
+    static wordList keywords()
+    {
+        return
+        {
+            "classDiameters", "particleDensity", "profileTimes", "profileBinWidth",
+            "axisRadius", "axisPoint", "demStepContactForce"
+        };
+    }
 
     couplingDiagnostics
     (

@@ -1,0 +1,65 @@
+"""The paper's diagnostics (eq 21-22) on the fluidised bed: the DEM-step contact force
+(sigmaColDem) is written by default and left out with `demStepContactForce no`, which changes
+nothing else the run writes; the diagnostics dictionary refuses a keyword it does not know."""
+import re
+import shutil
+from pathlib import Path
+
+from conftest import SOLVER, run, coupling_rows
+from test_bad_input import COUPLING, refused, set_end_time
+
+# The bed's particles (d = 2 mm, rho_p 2000 kg/m3) as one class; the bed is 28 mm wide.
+DIAGNOSTICS = """
+diagnostics
+{{
+    classDiameters  (0.002);
+    particleDensity 2000;
+    profileBinWidth 0.005;
+    axisRadius      0.005;
+    {extra}
+}}
+"""
+
+
+def with_diagnostics(case, extra=""):
+    path = Path(case) / "CFD" / COUPLING
+    path.write_text(path.read_text() + DIAGNOSTICS.format(extra=extra))
+
+
+def diagnose(case, extra):
+    """Runs 20 steps of the bed with diagnostics; returns (solver output, diagnostics rows)."""
+    with_diagnostics(case, extra)
+    cfd = Path(case) / "CFD"
+    set_end_time(cfd, 0.002)
+    _, out = run([str(SOLVER)], cwd=cfd, timeout=300)
+    return out, coupling_rows(cfd, "diagnostics.csv")
+
+
+def test_the_dem_step_contact_force_can_be_left_out(bed_copy, tmp_path):
+    other = tmp_path / "without"
+    shutil.copytree(bed_copy, other, symlinks=True)
+    out_default, default = diagnose(bed_copy, "")
+    out_without, without = diagnose(other, "demStepContactForce no;")
+    assert len(default) == len(without) == 20
+    assert "sigmaColDem_all" in default[0] and "sigmaColDem_0" in default[0]
+    assert not [k for k in without[0] if k.startswith("sigmaColDem")], list(without[0])
+    assert "demStepContactForce off" in out_without and "demStepContactForce" not in out_default
+    # The sample only reads the DEM's forces: every other column is the same to the bit.
+    assert [{k: v for k, v in r.items() if not k.startswith("sigmaColDem")} for r in default] \
+        == without
+    # The bed touches from the start: the DEM-step contact force is there and positive.
+    assert all(r["sigmaColDem_all"] > 0 for r in default[1:])
+
+
+def test_unknown_diagnostics_keyword_is_refused(bed_copy):
+    with_diagnostics(bed_copy, "profileTime (0.1);")
+    out = refused(bed_copy)
+    assert re.search(r"Unknown keyword 'profileTime' in .*diagnostics", out), out[-3000:]
+    for valid in ("profileTimes", "classDiameters", "demStepContactForce"):
+        assert valid in out, f"{valid} not in the message:\n{out[-3000:]}"
+
+
+def test_a_bad_switch_value_is_refused(bed_copy):
+    with_diagnostics(bed_copy, "demStepContactForce maybe;")
+    out = refused(bed_copy)
+    assert "demStepContactForce" in out and "maybe" in out, out[-3000:]
