@@ -5,7 +5,7 @@ import re
 import shutil
 from pathlib import Path
 
-from conftest import SOLVER, run, coupling_rows
+from conftest import ROOT, SOLVER, run, coupling_rows
 from test_bad_input import COUPLING, refused, set_end_time
 
 # The bed's particles (d = 2 mm, rho_p 2000 kg/m3) as one class; the bed is 28 mm wide.
@@ -63,3 +63,21 @@ def test_a_bad_switch_value_is_refused(bed_copy):
     with_diagnostics(bed_copy, "demStepContactForce maybe;")
     out = refused(bed_copy)
     assert "demStepContactForce" in out and "maybe" in out, out[-3000:]
+
+
+def test_the_binary_tutorial_can_leave_the_dem_step_contact_force_out(tmp_path):
+    """`setup_case.py --no-dem-contact-force` (Allrun passes it on) writes the switch into the
+    diagnostics that OpenFOAM reads; the default call leaves the dictionary as committed."""
+    setup = ROOT / "tutorials" / "binarySegregation" / "setup_case.py"
+    answers = {}
+    for name, flags in (("default", []), ("without", ["--no-dem-contact-force"])):
+        case = tmp_path / name
+        for folder in ("CFD/system", "CFD/constant", "CFD/0", "DEM"):
+            (case / folder).mkdir(parents=True)
+        run(["/usr/bin/python3", str(setup), "--ci", "--case", str(case)] + flags, cwd=tmp_path)
+        props = case / "CFD" / "constant" / "couplingProperties"
+        code, out = run(["foamDictionary", "-entry", "diagnostics/demStepContactForce", "-value",
+                         str(props)], cwd=tmp_path, check=False)
+        answers[name] = (code, out.strip().splitlines()[-1] if out.strip() else "")
+    assert answers["without"] == (0, "no"), answers
+    assert answers["default"][0] != 0, answers

@@ -2,7 +2,8 @@
 """Write the parameter-dependent files of the binary-segregation case (called by Allrun).
 
     /usr/bin/python3 setup_case.py [--u0 U] [--fine-diameter MM] [--voidage centre|diffusion]
-                                   [--ci] [--end-time T] [--np N] [--case DIR] [--relative-lcase]
+                                   [--ci] [--end-time T] [--np N] [--no-dem-contact-force]
+                                   [--case DIR] [--relative-lcase]
 
     --u0 U               inlet (superficial) velocity, m/s (paper: 1.0, 1.5, 2.0; default 1.0)
     --fine-diameter MM   fine particle diameter d_f, mm (paper: 2, 3, 4, 5; default 5); d_c = 10 mm
@@ -11,6 +12,8 @@
     --ci                 CI-sized run: same physics, 1.5 m pipe, 1.2 s (full: 3.6 m, 3.0 s)
     --end-time T         override the end time, s
     --np N               numberOfSubdomains of decomposeParDict (default 2)
+    --no-dem-contact-force  diagnostics without the DEM-step contact force (sigmaColDem), which
+                         costs about half of the DEM time (demStepContactForce no)
     --relative-lcase     name liggghts-case/ relative to DEM/ (only to regenerate the committed
                          files; every Allrun run writes the absolute path, so a copied run folder
                          still finds it)
@@ -158,6 +161,7 @@ def parameters(a):
         "t_p_coarse_s": math.sqrt(2.0 * s * s * COARSE_DIAMETER / ((s - 1.0) * G)),
         "t_p_fine_s": math.sqrt(2.0 * s * s * d_f / ((s - 1.0) * G)),
         "profile_times_s": [t for t in PROFILE_TIMES if t <= t_end + 1e-9],
+        "dem_step_contact_force": not a.no_dem_contact_force,
     }
 
 
@@ -167,6 +171,8 @@ def args_text_of(a):
         parts.append("--ci")
     if a.end_time:
         parts.append("--end-time %g" % a.end_time)
+    if a.no_dem_contact_force:
+        parts.append("--no-dem-contact-force")
     return " ".join(parts)
 
 
@@ -300,13 +306,15 @@ diagnostics
     profileTimes     (%s);  // s
     profileBinWidth  0.01;            // m, bins along the flow axis (against gravity)
     axisRadius       0.01;            // m, cells whose centre is this close to the pipe axis make the on-axis profile
-}
+%s}
 
 // ************************************************************************* //
 """ % (p["coupling_interval"], p["coupling_interval"], fmt(p["dem_dt_s"]), fmt(CFD_DT),
        p["coarse_d_over_dx"], p["cell_size_m"] * 1e3, p["voidage_model"],
        "sizeWeighted" if diffusion else "cellValue",
-       fmt(p["fine_diameter_m"]), fmt(p["coarse_diameter_m"]), fmt(RHO_P), times)
+       fmt(p["fine_diameter_m"]), fmt(p["coarse_diameter_m"]), fmt(RHO_P), times,
+       "" if p["dem_step_contact_force"] else
+       "    demStepContactForce no;          // no sigmaColDem: about half of the DEM time saved\n")
 
 
 def main():
@@ -317,6 +325,8 @@ def main():
     ap.add_argument("--ci", action="store_true", help="CI-sized run (1.5 m pipe, 1.2 s)")
     ap.add_argument("--end-time", type=float, default=None, help="override the end time, s")
     ap.add_argument("--np", type=int, default=2, help="numberOfSubdomains (default 2)")
+    ap.add_argument("--no-dem-contact-force", action="store_true",
+                    help="diagnostics without the DEM-step contact force (sigmaColDem), about half the DEM time")
     ap.add_argument("--case", default=HERE, help="case folder to write into (default: this script's folder)")
     ap.add_argument("--relative-lcase", action="store_true",
                     help="write lcase relative to DEM/ (only to regenerate the committed files)")
