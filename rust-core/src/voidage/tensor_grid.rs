@@ -167,8 +167,9 @@ impl TensorGrid {
         let (along_y, along_z) = rest.split_at(ey);
         blocks.clear();
         blocks.resize(n_blocks, false);
-        // Cell c = i + n_x (j + n_y k); the quotients by the exact reciprocals, which cannot
-        // round across an integer: (c + 1/2) / n is at least 1 / (2 n) from one.
+        // Cell c = i + n_x (j + n_y k), the quotients by rounded reciprocals instead of integer
+        // divisions: (c + 1/2) / n is at least 1 / (2 n) from an integer, and the two roundings
+        // move it by about c / n 2^-52, far less for any u32 cell index.
         let (over_x, over_y) = (1.0 / ex as f64, 1.0 / ey as f64);
         for &c in cells {
             let c = c as usize;
