@@ -864,6 +864,30 @@ fn grid_sweep(c: &mut Criterion) {
                 });
             },
         );
+        // The same frames as one rank of a decomposed box (processor faces on the x = 31
+        // plane, the other side's values fixed), as `grid_conservative_rank` below.
+        let (cells, coefficient) = last_x_plane(&mesh);
+        let processor = ProcessorFaces {
+            cells: &cells,
+            coefficient: &coefficient,
+        };
+        let rank = DiffusionMesh::new(&mesh.topology(), &processor).unwrap();
+        let mut model =
+            DiffusionVoidage::new(0.01, 1.5, 0.2, 1, DiffusionForm::Conservative).unwrap();
+        g.bench_function(
+            BenchmarkId::from_parameter("grid_conservative_moving_rank"),
+            |b| {
+                b.iter(|| {
+                    let p = &views[t % views.len()];
+                    t += 1;
+                    black_box(
+                        model
+                            .compute_on(p, &rank, &mut FixedRemote, &mut alpha, &mut pa)
+                            .unwrap(),
+                    )
+                });
+            },
+        );
     }
     let cases = [
         ("grid", mesh.topology(), DiffusionForm::Paper),

@@ -998,12 +998,19 @@ fn build_gamma(
     origin.sigma = sigma.to_bits();
     origin.mesh = mesh;
     origin.rebuilds += 1;
-    // A serial grid whose every block holds a seed is covered (a dense scene): Gamma is
-    // diffusive everywhere, and only the sign of the reach would have been used.
-    let covered = processor.is_empty()
-        && adjacency
-            .and_then(CellFaces::grid)
-            .is_some_and(|grid| grid.seeds_cover(&origin.cells, &origin.layers, &mut origin.cover));
+    // A grid whose every block holds a seed is covered (a dense scene): Gamma is diffusive
+    // everywhere, and only the sign of the reach would have been used. Decomposed, every rank's
+    // grid must be covered by its own seeds (a path inside a rank is one of the mesh's, so its
+    // cells are then covered whatever the other ranks hold): one reduction tells every rank
+    // alike, and all of them skip the spreading, whose exchanges are collective, or none.
+    let covered_here = adjacency
+        .and_then(CellFaces::grid)
+        .is_some_and(|grid| grid.seeds_cover(&origin.cells, &origin.layers, &mut origin.cover));
+    let covered = if processor.is_empty() {
+        covered_here
+    } else {
+        halo.reduce_max(f64::from(u8::from(!covered_here))) == 0.0
+    };
     if covered {
         origin.covers_shown += 1;
         set_gamma(gamma, |_| GAMMA_DIFFUSE, origin);
@@ -2066,6 +2073,60 @@ mod parallel_tests {
                 .collect();
             handles.into_iter().map(|h| h.join().unwrap()).collect()
         })
+    }
+
+    /// Decomposed, the cover test settles Gamma only when every rank's own seeds cover its grid:
+    /// coarse particles dense over the whole box take it on both ranks, the same particles
+    /// with rank 1's half emptied take it on neither (rank 1 holds no seed, and rank 0's regions
+    /// reach into it only through the spreading); both give the serial field.
+    #[test]
+    fn two_ranks_take_the_cover_test_together() {
+        let m = BoxMesh::new(12, 8, 8, 0.01);
+        let mut rng = SplitMix64::new(23);
+        let dense: Vec<usize> = (0..400)
+            .map(|_| rng.below(m.volumes.len() as u64) as usize)
+            .collect();
+        let half: Vec<usize> = dense.iter().copied().filter(|&c| c % 12 < 4).collect();
+        let form = DiffusionForm::Conservative;
+        for (scene, cells, both) in [("dense", &dense, true), ("half", &half, false)] {
+            let pos: Vec<[f64; 3]> = cells.iter().map(|&c| m.centres[c]).collect();
+            let radii = vec![0.01; cells.len()];
+            let global_cells: Vec<i32> = cells.iter().map(|&c| c as i32).collect();
+            let mut serial = DiffusionVoidage::new(0.05, 1.5, 0.2, 1, form).unwrap();
+            let view = ParticleView::new(&pos, &pos, &radii, &global_cells).unwrap();
+            let mut expected = vec![0.0; m.volumes.len()];
+            let mut pa = vec![0.0; cells.len()];
+            serial
+                .compute(&view, &m.topology(), &mut expected, &mut pa)
+                .unwrap();
+            let results = on_two_ranks(&m, |mesh, global, index, halo| {
+                let local: Vec<i32> = global_cells.iter().map(|&c| index[c as usize]).collect();
+                let view = ParticleView::new(&pos, &pos, &radii, &local).unwrap();
+                let mut model = DiffusionVoidage::new(0.05, 1.5, 0.2, 1, form).unwrap();
+                let mut a = vec![0.0; global.len()];
+                let mut pa = vec![0.0; pos.len()];
+                model
+                    .compute_on(&view, mesh, halo, &mut a, &mut pa)
+                    .unwrap();
+                (a, model.gamma_origin.covers_shown, model.gamma().to_vec())
+            });
+            for (rank, (global, (a, shown, gamma))) in results.iter().enumerate() {
+                assert_eq!(
+                    *shown,
+                    u64::from(both),
+                    "{scene}, rank {rank}: covers shown"
+                );
+                for (l, &g) in global.iter().enumerate() {
+                    assert_eq!(gamma[l], serial.gamma()[g], "{scene}, rank {rank}: Gamma");
+                    assert!(
+                        (a[l] - expected[g]).abs() < 1e-12,
+                        "{scene}, rank {rank}, cell {g}: {} against {}",
+                        a[l],
+                        expected[g]
+                    );
+                }
+            }
+        }
     }
 
     /// Decomposed, the Gamma held is kept only when no rank's seeds changed: a second call with

@@ -33,12 +33,13 @@
 
 use super::smoothing::{grow, MeshTopology};
 
-/// Scratch of [`TensorGrid::seeds_cover`]: a flag per block and the block offset of each index
-/// along each axis.
+/// Scratch of [`TensorGrid::seeds_cover`]: a flag per block, and each cell's block for the grid
+/// extents and block edge in `layout`.
 #[derive(Debug, Clone, Default)]
 pub(crate) struct CoverScratch {
     blocks: Vec<bool>,
-    block_of: Vec<usize>,
+    block_of_cell: Vec<u32>,
+    layout: Option<([usize; 3], usize)>,
 }
 
 /// The grid a mesh's internal faces form, when they do.
@@ -154,29 +155,30 @@ impl TensorGrid {
         if cells.len() < n_blocks {
             return false;
         }
-        let CoverScratch { blocks, block_of } = scratch;
-        // Index i of an axis of e cells is in block i n / e of its n (blocks of floor(e / n) or
-        // ceil(e / n) <= B cells), each axis' entries multiplied by the blocks before it.
-        block_of.clear();
-        let mut weight = 1;
-        for (&e, &n) in self.extents.iter().zip(&per_axis) {
-            block_of.extend((0..e).map(|i| i * n / e * weight));
-            weight *= n;
+        let CoverScratch {
+            blocks,
+            block_of_cell,
+            layout,
+        } = scratch;
+        // Each cell's block, laid out once per grid and block edge (a seed then costs one load
+        // and one store; the quotients of its cell index cost several times that, every call).
+        // Index i of an axis of e cells is in block i n / e of its n: blocks of floor(e / n) or
+        // ceil(e / n) <= B cells.
+        if *layout != Some((self.extents, edge)) {
+            let [nx, ny, nz] = per_axis;
+            block_of_cell.clear();
+            for k in 0..ez {
+                for j in 0..ey {
+                    let row = nx * (j * ny / ey + ny * (k * nz / ez));
+                    block_of_cell.extend((0..ex).map(|i| (row + i * nx / ex) as u32));
+                }
+            }
+            *layout = Some((self.extents, edge));
         }
-        let (along_x, rest) = block_of.split_at(ex);
-        let (along_y, along_z) = rest.split_at(ey);
         blocks.clear();
         blocks.resize(n_blocks, false);
-        // Cell c = i + n_x (j + n_y k), the quotients by rounded reciprocals instead of integer
-        // divisions: (c + 1/2) / n is at least 1 / (2 n) from an integer, and the two roundings
-        // move it by about c / n 2^-52, far less for any u32 cell index.
-        let (over_x, over_y) = (1.0 / ex as f64, 1.0 / ey as f64);
         for &c in cells {
-            let c = c as usize;
-            let row = ((c as f64 + 0.5) * over_x) as usize;
-            let plane = ((row as f64 + 0.5) * over_y) as usize;
-            let (i, j) = (c - row * ex, row - plane * ey);
-            blocks[along_x[i] + along_y[j] + along_z[plane]] = true;
+            blocks[block_of_cell[c as usize] as usize] = true;
         }
         blocks.iter().all(|&b| b)
     }
