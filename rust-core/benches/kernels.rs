@@ -844,27 +844,8 @@ fn grid_sweep(c: &mut Criterion) {
     {
         let frames = moving_frames(&mesh, &cl, 0.05 * H, 40, &mut rng);
         let views: Vec<_> = frames.iter().map(Cloud::view).collect();
-        let dmesh = DiffusionMesh::new(&mesh.topology(), &ProcessorFaces::default()).unwrap();
-        let mut model =
-            DiffusionVoidage::new(0.01, 1.5, 0.2, 1, DiffusionForm::Conservative).unwrap();
-        let mut alpha = vec![0.0; mesh.n_cells()];
-        let mut pa = vec![0.0; cl.len()];
-        let mut t = 0;
-        g.bench_function(
-            BenchmarkId::from_parameter("grid_conservative_moving"),
-            |b| {
-                b.iter(|| {
-                    let p = &views[t % views.len()];
-                    t += 1;
-                    black_box(
-                        model
-                            .compute_on(p, &dmesh, &mut SerialHalo, &mut alpha, &mut pa)
-                            .unwrap(),
-                    )
-                });
-            },
-        );
-        // The same frames as one rank of a decomposed box (processor faces on the x = 31
+        let serial = DiffusionMesh::new(&mesh.topology(), &ProcessorFaces::default()).unwrap();
+        // The same frames on one rank of a decomposed box too (processor faces on the x = 31
         // plane, the other side's values fixed), as `grid_conservative_rank` below.
         let (cells, coefficient) = last_x_plane(&mesh);
         let processor = ProcessorFaces {
@@ -872,22 +853,31 @@ fn grid_sweep(c: &mut Criterion) {
             coefficient: &coefficient,
         };
         let rank = DiffusionMesh::new(&mesh.topology(), &processor).unwrap();
-        let mut model =
-            DiffusionVoidage::new(0.01, 1.5, 0.2, 1, DiffusionForm::Conservative).unwrap();
-        g.bench_function(
-            BenchmarkId::from_parameter("grid_conservative_moving_rank"),
-            |b| {
+        let mut alpha = vec![0.0; mesh.n_cells()];
+        let mut pa = vec![0.0; cl.len()];
+        for (id, dmesh, halo) in [
+            (
+                "grid_conservative_moving",
+                &serial,
+                &mut SerialHalo as &mut dyn coupling_core::voidage::Halo,
+            ),
+            ("grid_conservative_moving_rank", &rank, &mut FixedRemote),
+        ] {
+            let mut model =
+                DiffusionVoidage::new(0.01, 1.5, 0.2, 1, DiffusionForm::Conservative).unwrap();
+            let mut t = 0;
+            g.bench_function(BenchmarkId::from_parameter(id), |b| {
                 b.iter(|| {
                     let p = &views[t % views.len()];
                     t += 1;
                     black_box(
                         model
-                            .compute_on(p, &rank, &mut FixedRemote, &mut alpha, &mut pa)
+                            .compute_on(p, dmesh, &mut *halo, &mut alpha, &mut pa)
                             .unwrap(),
                     )
                 });
-            },
-        );
+            });
+        }
     }
     let cases = [
         ("grid", mesh.topology(), DiffusionForm::Paper),
