@@ -36,7 +36,13 @@ namespace
         }
         const dictionary& diagnostics = couplingDict.subDict("diagnostics");
         checkKeywords(diagnostics, couplingDiagnostics::keywords());
-        return diagnostics.getOrDefault<Switch>("demStepContactForce", true);
+        const bool sampled = diagnostics.getOrDefault<Switch>("demStepContactForce", true);
+        if (!sampled)
+        {
+            Info<< "Diagnostics: demStepContactForce off: no sigmaColDem columns (the DEM"
+                << " does not sample the contact force at every DEM step)" << nl;
+        }
+        return sampled;
     }
 
     Foam::fileName readScript(const Foam::dictionary& dict)
@@ -206,11 +212,6 @@ Foam::cfdDemCoupling::cfdDemCoupling
     }
     if (dict_.found("diagnostics"))
     {
-        if (!demStepContactForce(dict_))
-        {
-            Info<< "Diagnostics: demStepContactForce off: no sigmaColDem columns (the DEM"
-                << " does not sample the contact force at every DEM step)" << nl;
-        }
         diagnostics_.reset
         (
             new couplingDiagnostics

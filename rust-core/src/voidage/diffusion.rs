@@ -700,9 +700,9 @@ impl DiffusionVoidage {
         if self.class_of.len() != n_particles {
             self.class_of.resize(n_particles, usize::MAX);
             self.seed_cells.reserve(n_particles);
-            self.class_seed_cells.reserve(n_particles);
             if self.form == DiffusionForm::PerClass {
                 // perClass lists every diameter before merging them into classes.
+                self.class_seed_cells.reserve(n_particles);
                 self.classes.reserve(n_particles);
                 self.class_flags.reserve(n_particles);
             }

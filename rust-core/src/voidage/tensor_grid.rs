@@ -131,7 +131,7 @@ impl TensorGrid {
     /// seed's layers / the number of axes. A seed then reaches every cell of its own block
     /// (their L1 distance, the graph distance on a grid, is at most the number of axes times
     /// B - 1), so the grid is covered when every block holds a seed. `false` says only that
-    /// this test does not show it. `blocks` is scratch. Its cost follows the seeds and the
+    /// this test does not show it. Its cost follows the seeds and the
     /// blocks: for a dense scene it replaces the transform of [`TensorGrid::spread_reach`] when
     /// only the sign of the reach is wanted.
     pub(crate) fn seeds_cover(
