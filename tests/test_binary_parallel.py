@@ -4,11 +4,18 @@ tutorial splits the pipe across its axis (decomposeParDict `simple`, 2 1 1: the 
 each rank holds half of both groups and particles cross the processor plane all the time; the
 diffusion and the size-weighted stencils reach across it.
 
-Tolerances: the first step is the same computation up to the order of the MPI sums (1e-9), the
-second agrees to 1e-6 (the total force, a small difference of drag and pressure force, differs
-by 1.2e-4 at the third); later LIGGGHTS' contact sums, ordered differently on two ranks, let the particle paths drift
-apart as in any DEM run, so the diagnostics are compared as averages over the run (2 %), the
-group fronts to 1 mm.
+Tolerances: the first step is the same computation up to the order of the MPI sums (1e-9). At
+the second the drag agrees to 1e-6 and the total force, a small difference of drag and pressure
+force, to 1e-5: the pressure solve's smoother sweeps each rank's cells apart, so the split run
+converges to other round-off within the solver tolerance (measured 1.85e-6 with the GaussSeidel
+smoother, 1.7e-7 with DICGaussSeidel; 1.2e-4 at the third step). Later LIGGGHTS' contact sums,
+ordered differently on two ranks, let the particle paths drift apart as in any DEM run, so the
+diagnostics are compared as averages over the run, each to a tolerance set by how far equally
+valid runs spread (24 Dec: serial and two ranks, with either smoother, and the crossed split,
+five runs): the fluid force on the coarse group, sigmaPf_1, and the contact force on all
+particles, sigmaCol_all, spread over 5 % and 4 % (the serial runs with the two smoothers alone
+differ by 2.3 % and 1.9 %), so 6 %; the fines' sigmaPf_0 and both groups' axial velocities over
+about 0.1 %, so 0.5 %; the group fronts to 1 mm (measured 0.12 mm).
 
 A third run splits the fluid mesh the other way (1 2 1, the plane y = 0) while LIGGGHTS keeps
 its 2 by 1 by 1 grid, so about half the particles sit in one rank's fluid cells and in the other
@@ -67,8 +74,8 @@ def test_the_first_steps_agree_to_round_off(runs):
     serial, parallel = (by_time(coupling_rows(runs[n])) for n in (1, 2))
     for step, t in enumerate(sorted(serial)[:2]):
         a, b = serial[t], parallel[t]
-        tolerance = 1e-9 if step == 0 else 1e-6
         for key in ("solidVolume", "fieldSolidVolume", "dragZ", "forceZ", "alphaMin"):
+            tolerance = 1e-9 if step == 0 else 1e-5 if key == "forceZ" else 1e-6
             assert b[key] == pytest.approx(a[key], rel=tolerance, abs=1e-15), (t, key)
 
 
@@ -106,7 +113,9 @@ def test_diagnostics_agree_over_the_run(runs):
     def mean(rows, key):
         return sum(r[key] for r in rows) / len(rows)
 
-    for key in ("sigmaPf_0", "sigmaPf_1", "sigmaCol_all", "wAxial_0", "wAxial_1"):
-        assert mean(parallel, key) == pytest.approx(mean(serial, key), rel=0.02), key
+    spread = {"sigmaPf_0": 0.005, "sigmaPf_1": 0.06, "sigmaCol_all": 0.06,
+              "wAxial_0": 0.005, "wAxial_1": 0.005}
+    for key, tolerance in spread.items():
+        assert mean(parallel, key) == pytest.approx(mean(serial, key), rel=tolerance), key
     for key in ("front_0", "rear_0", "front_1", "rear_1"):
         assert parallel[-1][key] == pytest.approx(serial[-1][key], abs=1e-3), key
