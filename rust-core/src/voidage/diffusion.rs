@@ -2075,6 +2075,55 @@ mod parallel_tests {
         })
     }
 
+    /// Particle positions (m), radii (m) and global host cells.
+    type Particles<'a> = (&'a [[f64; 3]], &'a [f64], &'a [i32]);
+
+    /// `model`'s serial field of the particles on the whole box.
+    fn serial_alpha(
+        model: &mut DiffusionVoidage,
+        m: &BoxMesh,
+        (pos, radii, cells): Particles,
+    ) -> Vec<f64> {
+        let view = ParticleView::new(pos, pos, radii, cells).unwrap();
+        let mut alpha = vec![0.0; m.volumes.len()];
+        let mut pa = vec![0.0; pos.len()];
+        model
+            .compute(&view, &m.topology(), &mut alpha, &mut pa)
+            .unwrap();
+        alpha
+    }
+
+    /// `model`'s field of the same particles on one rank: their global host cells become this
+    /// rank's through `index` (-1 where the other rank holds them).
+    fn rank_alpha(
+        model: &mut DiffusionVoidage,
+        mesh: &DiffusionMesh,
+        halo: &mut ThreadHalo,
+        index: &[i32],
+        (pos, radii, cells): Particles,
+    ) -> Vec<f64> {
+        let local: Vec<i32> = cells.iter().map(|&c| index[c as usize]).collect();
+        let view = ParticleView::new(pos, pos, radii, &local).unwrap();
+        let mut alpha = vec![0.0; mesh.n_cells()];
+        let mut pa = vec![0.0; pos.len()];
+        model
+            .compute_on(&view, mesh, halo, &mut alpha, &mut pa)
+            .unwrap();
+        alpha
+    }
+
+    /// Each local cell's value against the serial field's at its global cell, to 1e-12.
+    fn assert_serial_field(what: &str, global: &[usize], local: &[f64], serial: &[f64]) {
+        for (l, &g) in global.iter().enumerate() {
+            assert!(
+                (local[l] - serial[g]).abs() < 1e-12,
+                "{what}, cell {g}: {} against {}",
+                local[l],
+                serial[g]
+            );
+        }
+    }
+
     /// Decomposed, the cover test settles Gamma only when every rank's own seeds cover its grid:
     /// coarse particles dense over the whole box take it on both ranks, the same particles
     /// with rank 1's half emptied take it on neither (rank 1 holds no seed, and rank 0's regions
@@ -2092,22 +2141,12 @@ mod parallel_tests {
             let pos: Vec<[f64; 3]> = cells.iter().map(|&c| m.centres[c]).collect();
             let radii = vec![0.01; cells.len()];
             let global_cells: Vec<i32> = cells.iter().map(|&c| c as i32).collect();
+            let particles = (&pos[..], &radii[..], &global_cells[..]);
             let mut serial = DiffusionVoidage::new(0.05, 1.5, 0.2, 1, form).unwrap();
-            let view = ParticleView::new(&pos, &pos, &radii, &global_cells).unwrap();
-            let mut expected = vec![0.0; m.volumes.len()];
-            let mut pa = vec![0.0; cells.len()];
-            serial
-                .compute(&view, &m.topology(), &mut expected, &mut pa)
-                .unwrap();
-            let results = on_two_ranks(&m, |mesh, global, index, halo| {
-                let local: Vec<i32> = global_cells.iter().map(|&c| index[c as usize]).collect();
-                let view = ParticleView::new(&pos, &pos, &radii, &local).unwrap();
+            let expected = serial_alpha(&mut serial, &m, particles);
+            let results = on_two_ranks(&m, |mesh, _, index, halo| {
                 let mut model = DiffusionVoidage::new(0.05, 1.5, 0.2, 1, form).unwrap();
-                let mut a = vec![0.0; global.len()];
-                let mut pa = vec![0.0; pos.len()];
-                model
-                    .compute_on(&view, mesh, halo, &mut a, &mut pa)
-                    .unwrap();
+                let a = rank_alpha(&mut model, mesh, halo, index, particles);
                 (a, model.gamma_origin.covers_shown, model.gamma().to_vec())
             });
             for (rank, (global, (a, shown, gamma))) in results.iter().enumerate() {
@@ -2118,13 +2157,8 @@ mod parallel_tests {
                 );
                 for (l, &g) in global.iter().enumerate() {
                     assert_eq!(gamma[l], serial.gamma()[g], "{scene}, rank {rank}: Gamma");
-                    assert!(
-                        (a[l] - expected[g]).abs() < 1e-12,
-                        "{scene}, rank {rank}, cell {g}: {} against {}",
-                        a[l],
-                        expected[g]
-                    );
                 }
+                assert_serial_field(&format!("{scene}, rank {rank}"), global, a, &expected);
             }
         }
     }
@@ -2163,27 +2197,13 @@ mod parallel_tests {
         let mut serial = DiffusionVoidage::new(0.05, 1.2, 0.2, 1, form).unwrap();
         let expected: Vec<Vec<f64>> = calls
             .iter()
-            .map(|(pos, cells)| {
-                let view = ParticleView::new(pos, pos, &radii, cells).unwrap();
-                let mut alpha = vec![0.0; m.volumes.len()];
-                let mut pa = vec![0.0; pos.len()];
-                serial
-                    .compute(&view, &m.topology(), &mut alpha, &mut pa)
-                    .unwrap();
-                alpha
-            })
+            .map(|(pos, cells)| serial_alpha(&mut serial, &m, (pos, &radii, cells)))
             .collect();
-        let results = on_two_ranks(&m, |mesh, global, index, halo| {
+        let results = on_two_ranks(&m, |mesh, _, index, halo| {
             let mut model = DiffusionVoidage::new(0.05, 1.2, 0.2, 1, form).unwrap();
             let mut out = Vec::new();
             for (pos, cells) in &calls {
-                let local: Vec<i32> = cells.iter().map(|&c| index[c as usize]).collect();
-                let view = ParticleView::new(pos, pos, &radii, &local).unwrap();
-                let mut a = vec![0.0; global.len()];
-                let mut pa = vec![0.0; pos.len()];
-                model
-                    .compute_on(&view, mesh, halo, &mut a, &mut pa)
-                    .unwrap();
+                let a = rank_alpha(&mut model, mesh, halo, index, (pos, &radii, cells));
                 out.push((a, model.gamma_origin.rebuilds));
             }
             out
@@ -2199,14 +2219,8 @@ mod parallel_tests {
                 "rank {rank}: Gamma rebuilt, {rebuilds:?}"
             );
             for (call, (a, _)) in out.iter().enumerate() {
-                for (l, &g) in global.iter().enumerate() {
-                    assert!(
-                        (a[l] - expected[call][g]).abs() < 1e-12,
-                        "rank {rank}, call {call}, cell {g}: {} against {}",
-                        a[l],
-                        expected[call][g]
-                    );
-                }
+                let what = format!("rank {rank}, call {call}");
+                assert_serial_field(&what, global, a, &expected[call]);
             }
         }
     }
@@ -2240,13 +2254,8 @@ mod parallel_tests {
             DiffusionForm::Conservative,
             DiffusionForm::PerClass,
         ] {
-            let view = ParticleView::new(&pos, &pos, &radii, &cells).unwrap();
             let mut serial = DiffusionVoidage::new(0.05, 1.2, 0.2, 2, form).unwrap();
-            let mut alpha = vec![0.0; m.volumes.len()];
-            let mut pa = vec![0.0; pos.len()];
-            serial
-                .compute(&view, &m.topology(), &mut alpha, &mut pa)
-                .unwrap();
+            let alpha = serial_alpha(&mut serial, &m, (&pos, &radii, &cells));
             let mut ksl: Vec<f64> = (0..m.volumes.len()).map(|c| (c % 7) as f64).collect();
             let mut us: Vec<[f64; 3]> = (0..m.volumes.len())
                 .map(|c| [c as f64, 1.0, -2.0])
@@ -2257,14 +2266,8 @@ mod parallel_tests {
                 .unwrap();
 
             let results = on_two_ranks(&m, |mesh, global, index, halo| {
-                let local_cells: Vec<i32> = cells.iter().map(|&c| index[c as usize]).collect();
-                let view = ParticleView::new(&pos, &pos, &radii, &local_cells).unwrap();
                 let mut model = DiffusionVoidage::new(0.05, 1.2, 0.2, 2, form).unwrap();
-                let mut a = vec![0.0; global.len()];
-                let mut pa = vec![0.0; pos.len()];
-                model
-                    .compute_on(&view, mesh, halo, &mut a, &mut pa)
-                    .unwrap();
+                let a = rank_alpha(&mut model, mesh, halo, index, (&pos, &radii, &cells));
                 let mut k: Vec<f64> = global.iter().map(|&g| ksl0[g]).collect();
                 let mut u: Vec<[f64; 3]> = global.iter().map(|&g| us0[g]).collect();
                 model
