@@ -113,9 +113,9 @@ def test_diagnostics_agree_over_the_run(runs):
     def mean(rows, key):
         return sum(r[key] for r in rows) / len(rows)
 
-    spread = {"sigmaPf_0": 0.005, "sigmaPf_1": 0.06, "sigmaCol_all": 0.06,
-              "wAxial_0": 0.005, "wAxial_1": 0.005}
-    for key, tolerance in spread.items():
+    tolerance_of = {"sigmaPf_0": 0.005, "sigmaPf_1": 0.06, "sigmaCol_all": 0.06,
+                    "wAxial_0": 0.005, "wAxial_1": 0.005}
+    for key, tolerance in tolerance_of.items():
         assert mean(parallel, key) == pytest.approx(mean(serial, key), rel=tolerance), key
     for key in ("front_0", "rear_0", "front_1", "rear_1"):
         assert parallel[-1][key] == pytest.approx(serial[-1][key], abs=1e-3), key
