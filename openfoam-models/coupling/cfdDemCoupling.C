@@ -23,26 +23,57 @@ namespace
         return n;
     }
 
-    // The diagnostics' keywords, checked before LIGGGHTS starts, and whether the DEM samples the
-    // contact force at every DEM step for sigmaColDem (demStepContactForce, default yes). That
-    // sample is an atom-style variable per particle and DEM step, about half of the DEM time of
-    // the binary pipe; a run that needs only the coupling-step sigmaCol can leave it out.
-    bool demStepContactForce(const Foam::dictionary& couplingDict)
+    // The diagnostics' keywords, checked before LIGGGHTS starts, and how often the DEM samples
+    // the contact force for sigmaColDem: every contactForceSampleInterval DEM steps (default 1;
+    // 0 = not at all, demStepContactForce no). The sample is an atom-style variable per particle
+    // and sampled step, a third of the DEM time of the binary pipe when taken at every step; a
+    // contact lasts tens of DEM steps, so every few steps gives the same averages
+    // (docs/models.md), and a run that needs only the coupling-step sigmaCol can leave it out.
+    Foam::label contactForceSampleInterval
+    (
+        const Foam::dictionary& couplingDict,
+        const Foam::label couplingInterval
+    )
     {
         using namespace Foam;
         if (!couplingDict.found("diagnostics"))
         {
-            return false;
+            return 0;
         }
         const dictionary& diagnostics = couplingDict.subDict("diagnostics");
         checkKeywords(diagnostics, couplingDiagnostics::keywords());
         const bool sampled = diagnostics.getOrDefault<Switch>("demStepContactForce", true);
+        const label every = diagnostics.getOrDefault<label>("contactForceSampleInterval", 1);
+        // The fix averages whole windows of couplingInterval DEM steps, each closing at a
+        // coupling step: the samples must fall on the same steps in every window.
+        if (every < 1 || couplingInterval % every != 0)
+        {
+            std::string divisors;
+            for (label k = 1; k <= couplingInterval; ++k)
+            {
+                if (couplingInterval % k == 0)
+                {
+                    divisors += (divisors.empty() ? "" : " ") + std::to_string(k);
+                }
+            }
+            FatalIOErrorInFunction(diagnostics)
+                << "contactForceSampleInterval " << every << " in " << diagnostics.name()
+                << " must be a whole number of DEM steps that divides couplingInterval "
+                << couplingInterval << ". Valid values: " << divisors.c_str()
+                << exit(FatalIOError);
+        }
         if (!sampled)
         {
             Info<< "Diagnostics: demStepContactForce off: no sigmaColDem columns (the DEM"
                 << " does not sample the contact force at every DEM step)" << nl;
+            return 0;
         }
-        return sampled;
+        if (every > 1)
+        {
+            Info<< "Diagnostics: sigmaColDem samples the contact force every " << every
+                << " DEM steps (" << couplingInterval/every << " samples a coupling step)" << nl;
+        }
+        return every;
     }
 
     Foam::fileName readScript(const Foam::dictionary& dict)
@@ -98,15 +129,16 @@ namespace
     (
         const Foam::Time& runTime,
         bool implicitDrag,
-        bool demStepContactForce
+        label contactForceEvery
     )
     {
         using namespace Foam;
         List<Pair<string>> vars;
         // The DEM-step contact force (fix contactForceDem of coupling.lmp) costs an atom-style
-        // variable evaluation per particle and DEM step: only runs whose diagnostics ask for it
-        // define it.
-        vars.append(Pair<string>("contactForceDem", demStepContactForce ? "1" : "0"));
+        // variable evaluation per particle and sampled DEM step: only runs whose diagnostics ask
+        // for it define it, sampled every contactForceEvery DEM steps.
+        vars.append(Pair<string>("contactForceDem", contactForceEvery > 0 ? "1" : "0"));
+        vars.append(Pair<string>("contactForceEvery", Foam::name(max(contactForceEvery, 1))));
         vars.append
         (
             Pair<string>
@@ -171,7 +203,12 @@ Foam::cfdDemCoupling::cfdDemCoupling
     dem_
     (
         readScript(dict_),
-        demVariables(mesh.time(), implicitDrag(), demStepContactForce(dict_)),
+        demVariables
+        (
+            mesh.time(),
+            implicitDrag(),
+            contactForceSampleInterval(dict_, couplingInterval_)
+        ),
         implicitDrag(),
         couplingInterval_
     ),

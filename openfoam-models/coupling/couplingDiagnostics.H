@@ -14,8 +14,8 @@ Description
       and rear_k (max / min position along the axis, m), and when the DEM
       script has the contactForceDem fix (liggghts-case/coupling.lmp, defined
       unless demStepContactForce is no) sigmaColDem_k (as sigmaCol_k, with
-      |contact force| sampled at every DEM step and averaged over the CFD
-      step);
+      |contact force| sampled every contactForceSampleInterval DEM steps
+      and averaged over the CFD step);
     - postProcessing/cfdDemCoupling/profiles/<time>.csv at profileTimes:
       z, solidFractionAxis, solidFractionSection, solidFraction_<k>.
 
@@ -32,6 +32,8 @@ Usage
         axisRadius       0.01;          // m
         axisPoint        (0 0 0);       // m (optional)
         demStepContactForce yes;        // sigmaColDem columns (optional)
+        contactForceSampleInterval 1;   // DEM steps between its samples; divides
+                                        // couplingInterval (optional)
     }
     \endverbatim
 
@@ -77,7 +79,7 @@ public:
         return
         {
             "classDiameters", "particleDensity", "profileTimes", "profileBinWidth",
-            "axisRadius", "axisPoint", "demStepContactForce"
+            "axisRadius", "axisPoint", "demStepContactForce", "contactForceSampleInterval"
         };
     }
 

@@ -17,7 +17,7 @@ Reads (DIR = the run folder)
         solver: time, then per class k = 0 (fine), 1 (coarse), all: n_k, sigmaPf_k (eq 21),
         sigmaCol_k (eq 22), wAxial_k (mean axial particle velocity, m/s), front_k, rear_k (max / min
         axial position, m), and from solvers whose DEM exports it sigmaColDem_k (eq 22 with |f_c|
-        sampled at every DEM step, liggghts-case/coupling.lmp; absent in older runs). Several
+        sampled in the DEM steps, liggghts-case/coupling.lmp; absent in older runs). Several
         start-time folders (a continued run) are merged: a later folder replaces the rows of
         earlier ones from its first time on; only the columns all folders have are kept.
     CFD/postProcessing/cfdDemCoupling/profiles/<t>.csv     z, solidFractionAxis, solidFractionSection,

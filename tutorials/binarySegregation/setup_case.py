@@ -74,6 +74,10 @@ DZ = 0.010
 # Time steps. CFD: Courant number u dt / dz = 0.15 at u0 = 2 m/s and alpha_f = 0.7.
 CFD_DT = 5.0e-4
 DEM_DT_CHOICES = (2.5e-5, 2.0e-5, 1.25e-5, 1.0e-5, 5.0e-6)   # divisors of CFD_DT
+# sigmaColDem's samples, DEM steps apart: it divides every coupling interval CFD_DT / DEM_DT_CHOICES
+# (20-100), and a contact lasts tens of DEM steps, so the averages are those of sampling every step
+# (0.2 % in the run mean, 1.3 % in the median step at u0 = 1, d_f = 5 mm) for a third less DEM time.
+CONTACT_FORCE_SAMPLE_INTERVAL = 5
 RAYLEIGH_FRACTION = 0.15       # DEM dt <= this fraction of the Rayleigh time of the fines
 DUMP_INTERVAL = 0.05           # s, DEM dumps (Fig 6 snapshots)
 # Contact: Hertz, soft (the suspension is dilute-to-moderate; overlaps stay small)
@@ -162,6 +166,7 @@ def parameters(a):
         "t_p_fine_s": math.sqrt(2.0 * s * s * d_f / ((s - 1.0) * G)),
         "profile_times_s": [t for t in PROFILE_TIMES if t <= t_end + 1e-9],
         "dem_step_contact_force": not a.no_dem_contact_force,
+        "contact_force_sample_interval": CONTACT_FORCE_SAMPLE_INTERVAL if not a.no_dem_contact_force else 0,
     }
 
 
@@ -313,7 +318,9 @@ diagnostics
        p["coarse_d_over_dx"], p["cell_size_m"] * 1e3, p["voidage_model"],
        "sizeWeighted" if diffusion else "cellValue",
        fmt(p["fine_diameter_m"]), fmt(p["coarse_diameter_m"]), fmt(RHO_P), times,
-       "" if p["dem_step_contact_force"] else
+       "    contactForceSampleInterval %d;    // sigmaColDem: |f_c| sampled every %d DEM steps (at every step the DEM takes 1.5x as long)\n"
+       % (CONTACT_FORCE_SAMPLE_INTERVAL, CONTACT_FORCE_SAMPLE_INTERVAL)
+       if p["dem_step_contact_force"] else
        "    demStepContactForce no;          // no sigmaColDem: about half of the DEM time saved\n")
 
 
