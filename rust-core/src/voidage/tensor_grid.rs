@@ -507,7 +507,7 @@ impl GridScratch {
                 rate,
                 steps,
                 processor_faces,
-                |source, out, z| uniform_plane(source, out, extents, z, k * s),
+                |source, out, z| uniform_planes(source, out, extents, z, k * s),
             );
             self.uniform_sweeps += 1;
             return;
@@ -526,9 +526,8 @@ impl GridScratch {
                 rate,
                 steps,
                 processor_faces,
-                |source, out, z| match kinds[z - 1] {
-                    Some(k) => uniform_plane(source, out, extents, z, k * s),
-                    None => general_plane(source, out, &conductance, extents, z, s),
+                |source, out, z| {
+                    plane_wise_planes(source, out, &kinds, &conductance, extents, z, s)
                 },
             );
             (self.plane_conductance, self.walled_conductance) = (kinds, conductance);
@@ -660,16 +659,9 @@ impl GridScratch {
     ) {
         let extents = grid.extents;
         let (kinds, conductance) = (&self.plane_conductance, &self.walled_conductance);
-        walled_substeps(
-            &mut self.walled,
-            extents,
-            field,
-            steps,
-            |source, out, z| match kinds[z - 1] {
-                Some(k) => uniform_plane(source, out, extents, z, k * s),
-                None => general_plane(source, out, conductance, extents, z, s),
-            },
-        );
+        walled_substeps(&mut self.walled, extents, field, steps, |source, out, z| {
+            plane_wise_planes(source, out, kinds, conductance, extents, z, s)
+        });
         self.plane_sweeps += 1;
     }
 
@@ -704,7 +696,7 @@ impl GridScratch {
     ) {
         let extents = grid.extents;
         walled_substeps(&mut self.walled, extents, field, steps, |source, out, z| {
-            uniform_plane(source, out, extents, z, ks);
+            uniform_planes(source, out, extents, z, ks)
         });
         self.uniform_sweeps += 1;
     }
@@ -729,7 +721,7 @@ impl GridScratch {
         rate: &mut [[f64; N]],
         steps: usize,
         mut processor_faces: impl FnMut(&[[f64; N]], &mut [[f64; N]]),
-        mut plane: impl FnMut(&[[f64; N]], &mut [[f64; N]], usize),
+        mut planes: impl FnMut(&[[f64; N]], &mut [[f64; N]], usize) -> usize,
     ) {
         let extents = grid.extents;
         let [ex, ey, _] = extents;
@@ -768,10 +760,7 @@ impl GridScratch {
             }
             processor_faces(view, rate);
             let out = next.as_chunks_mut::<N>().0;
-            for z in 1..=extents[2] {
-                plane(source, out, z);
-                mirror_plane(out, z, extents);
-            }
+            make_planes(source, out, extents, &mut planes);
             for &(c, w, ghosts) in &self.processor_walled {
                 let (a, r) = (&mut out[w], &mut rate[c]);
                 for k in 0..N {
@@ -877,25 +866,41 @@ fn walled_out<const N: usize>(walled: &[Vec<f64>; 2], extents: [usize; 3], field
     }
 }
 
+/// Makes every plane of `out` with `planes(source, out, z)` from z = 1 up (it makes plane z and
+/// returns how many planes from z it made: 1, or 2 for a pair) and mirrors the ghosts of each
+/// plane made while it is in the L1 cache (a pass over all ghosts after the sub-step took 8 %
+/// of the call).
+fn make_planes<const N: usize>(
+    source: &[[f64; N]],
+    out: &mut [[f64; N]],
+    extents: [usize; 3],
+    planes: &mut impl FnMut(&[[f64; N]], &mut [[f64; N]], usize) -> usize,
+) {
+    let mut z = 1;
+    while z <= extents[2] {
+        let made = planes(source, out, z);
+        for made_z in z..z + made {
+            mirror_plane(out, made_z, extents);
+        }
+        z += made;
+    }
+}
+
 /// `steps` sub-steps of `field` on the walled grid, laid into `walled[0]` (where they also end)
-/// and back: each makes every plane z of the other buffer with `plane(source, out, z)`,
-/// mirrors that plane's ghosts while it is in the L1 cache (a pass over all ghosts after the
-/// sub-step took 8 % of the call), then the two z ghost planes.
+/// and back: each makes the planes of the other buffer with [`make_planes`], then the two z
+/// ghost planes.
 fn walled_substeps<const N: usize>(
     walled: &mut [Vec<f64>; 2],
     extents: [usize; 3],
     field: &mut [[f64; N]],
     steps: usize,
-    mut plane: impl FnMut(&[[f64; N]], &mut [[f64; N]], usize),
+    mut planes: impl FnMut(&[[f64; N]], &mut [[f64; N]], usize) -> usize,
 ) {
     walled_in(walled, extents, field);
     let [current, next] = &mut *walled;
     for _ in 0..steps {
         let (source, out) = (current.as_chunks::<N>().0, next.as_chunks_mut::<N>().0);
-        for z in 1..=extents[2] {
-            plane(source, out, z);
-            mirror_plane(out, z, extents);
-        }
+        make_planes(source, out, extents, &mut planes);
         mirror_ends(out, extents);
         std::mem::swap(current, next);
     }
@@ -931,6 +936,99 @@ fn uniform_plane<const N: usize>(
                 + (lower_y[c][j] + upper_y[c][j])
                 + (along_x[c][j] + along_x[c + 2][j]);
             a[j] = keep * own[j] + ks * neighbours;
+        }
+    }
+}
+
+/// The planes of a uniform sub-step from `z` on: `z` and `z + 1` as a pair
+/// ([`uniform_plane_pair`]) while the grid has both, else `z` alone. Returns how many it made.
+#[inline(always)]
+fn uniform_planes<const N: usize>(
+    source: &[[f64; N]],
+    out: &mut [[f64; N]],
+    extents: [usize; 3],
+    z: usize,
+    ks: f64,
+) -> usize {
+    if z < extents[2] {
+        uniform_plane_pair(source, out, extents, z, ks);
+        2
+    } else {
+        uniform_plane(source, out, extents, z, ks);
+        1
+    }
+}
+
+/// The planes of a plane-wise sub-step from `z` on (`kinds[z - 1]`: plane z's one conductance,
+/// or `None` for several): two planes of the same conductance as a pair, one of one
+/// conductance with the uniform update, another with the general one. Returns how many it
+/// made.
+#[inline(always)]
+fn plane_wise_planes<const N: usize>(
+    source: &[[f64; N]],
+    out: &mut [[f64; N]],
+    kinds: &[Option<f64>],
+    conductance: &[Vec<f64>; 3],
+    extents: [usize; 3],
+    z: usize,
+    s: f64,
+) -> usize {
+    match (kinds[z - 1], kinds.get(z).copied().flatten()) {
+        (Some(k), Some(above)) if above == k => {
+            uniform_plane_pair(source, out, extents, z, k * s);
+            2
+        }
+        (Some(k), _) => {
+            uniform_plane(source, out, extents, z, k * s);
+            1
+        }
+        (None, _) => {
+            general_plane(source, out, conductance, extents, z, s);
+            1
+        }
+    }
+}
+
+/// Planes `z` and `z + 1` (z + 1 <= n_z) of a uniform sub-step in one loop: each cell's update
+/// is [`uniform_plane`]'s, with its terms in the same order (the same bits), but the two planes
+/// share the loads of the values between them: a cell of plane z is the lower z neighbour of
+/// the one above it, which is its upper z neighbour. 12 loads for two cells where two passes
+/// take 14; in a stand-alone loop on the dense scene's grid 0.38-0.39 against 0.42-0.46 ns per
+/// cell, and the dense scene's voidage call about 0.95x (`docs/performance.md`, Zen 5). Written
+/// with its slices cut here: built from a struct of the two planes' slices, the loop with four
+/// components took twice as long.
+#[inline(always)]
+fn uniform_plane_pair<const N: usize>(
+    source: &[[f64; N]],
+    out: &mut [[f64; N]],
+    extents: [usize; 3],
+    z: usize,
+    ks: f64,
+) {
+    let [ex, ey, _] = extents;
+    let (sy, sz) = (ex + 2, (ex + 2) * (ey + 2));
+    let span = ex + sy * (ey - 1);
+    let keep = 1.0 - 6.0 * ks;
+    let first = 1 + sy + sz * z;
+    let at = |offset: usize| &source[offset..offset + span];
+    let (below, lower_y, upper_y) = (at(first - sz), at(first - sy), at(first + sy));
+    let (lower_y_above, upper_y_above, above) =
+        (at(first + sz - sy), at(first + sz + sy), at(first + 2 * sz));
+    let along_x = &source[first - 1..first + span + 1];
+    let along_x_above = &source[first + sz - 1..first + sz + span + 1];
+    let (lower, upper) = out[first..first + sz + span].split_at_mut(sz);
+    let (lower, upper) = (&mut lower[..span], &mut upper[..span]);
+    for (c, (a, a_above)) in lower.iter_mut().zip(upper.iter_mut()).enumerate() {
+        let (own, own_above) = (along_x[c + 1], along_x_above[c + 1]);
+        for j in 0..N {
+            let neighbours = (below[c][j] + own_above[j])
+                + (lower_y[c][j] + upper_y[c][j])
+                + (along_x[c][j] + along_x[c + 2][j]);
+            a[j] = keep * own[j] + ks * neighbours;
+            let neighbours_above = (own[j] + above[c][j])
+                + (lower_y_above[c][j] + upper_y_above[c][j])
+                + (along_x_above[c][j] + along_x_above[c + 2][j]);
+            a_above[j] = keep * own_above[j] + ks * neighbours_above;
         }
     }
 }
@@ -1196,6 +1294,51 @@ mod tests {
         }
         for (r, f) in reused.iter().zip(&fresh) {
             assert_eq!(r.to_bits(), f.to_bits());
+        }
+    }
+
+    /// The paired planes of the uniform sweep give each plane's own update to the bit, for one
+    /// and four components, on a grid whose rows are not square: an index slip between the two
+    /// planes (a neighbour taken from the wrong plane or row) changes the values, since the
+    /// field is random.
+    #[test]
+    fn paired_planes_equal_single_planes_to_the_bit() {
+        fn check<const N: usize>(extents: [usize; 3]) {
+            let [ex, ey, ez] = extents;
+            let len = (ex + 2) * (ey + 2) * (ez + 2);
+            let mut rng = crate::test_util::SplitMix64::new(71);
+            let source: Vec<[f64; N]> = (0..len)
+                .map(|_| std::array::from_fn(|_| rng.unit()))
+                .collect();
+            let (mut single, mut paired) = (vec![[0.0; N]; len], vec![[0.0; N]; len]);
+            for z in 1..=ez {
+                uniform_plane(&source, &mut single, extents, z, 0.15);
+            }
+            for z in (1..ez).step_by(2) {
+                uniform_plane_pair(&source, &mut paired, extents, z, 0.15);
+            }
+            if ez % 2 == 1 {
+                uniform_plane(&source, &mut paired, extents, ez, 0.15);
+            }
+            let mut nonzero = 0;
+            for (s, p) in single.iter().zip(&paired) {
+                for j in 0..N {
+                    assert_eq!(
+                        s[j].to_bits(),
+                        p[j].to_bits(),
+                        "{extents:?}, {N} components"
+                    );
+                    nonzero += usize::from(s[j] != 0.0);
+                }
+            }
+            assert!(
+                nonzero >= N * ex * ey * ez,
+                "{extents:?}: the planes were made"
+            );
+        }
+        for extents in [[5, 3, 4], [4, 6, 7], [3, 2, 2]] {
+            check::<1>(extents);
+            check::<4>(extents);
         }
     }
 }
