@@ -13,7 +13,7 @@
     --end-time T         override the end time, s
     --np N               numberOfSubdomains of decomposeParDict (default 2)
     --no-dem-contact-force  diagnostics without the DEM-step contact force (sigmaColDem), which
-                         costs about half of the DEM time (demStepContactForce no)
+                         costs about an eighth of the DEM time (demStepContactForce no)
     --relative-lcase     name liggghts-case/ relative to DEM/ (only to regenerate the committed
                          files; every Allrun run writes the absolute path, so a copied run folder
                          still finds it)
@@ -321,7 +321,7 @@ diagnostics
        "    contactForceSampleInterval %d;    // sigmaColDem: |f_c| sampled every %d DEM steps (at every step the DEM takes 1.5x as long)\n"
        % (CONTACT_FORCE_SAMPLE_INTERVAL, CONTACT_FORCE_SAMPLE_INTERVAL)
        if p["dem_step_contact_force"] else
-       "    demStepContactForce no;          // no sigmaColDem: about half of the DEM time saved\n")
+       "    demStepContactForce no;          // no sigmaColDem: about an eighth of the DEM time saved\n")
 
 
 def main():
@@ -333,7 +333,7 @@ def main():
     ap.add_argument("--end-time", type=float, default=None, help="override the end time, s")
     ap.add_argument("--np", type=int, default=2, help="numberOfSubdomains (default 2)")
     ap.add_argument("--no-dem-contact-force", action="store_true",
-                    help="diagnostics without the DEM-step contact force (sigmaColDem), about half the DEM time")
+                    help="diagnostics without the DEM-step contact force (sigmaColDem), about an eighth of the DEM time")
     ap.add_argument("--case", default=HERE, help="case folder to write into (default: this script's folder)")
     ap.add_argument("--relative-lcase", action="store_true",
                     help="write lcase relative to DEM/ (only to regenerate the committed files)")
