@@ -59,8 +59,8 @@ def test_sampling_every_five_dem_steps_keeps_the_contact_force(bed_copy, tmp_pat
     |f_c| closely. Measured: sigmaColDem_all with 5 is 0.3-1.0 % below the every-step value in
     each of the 19 steps. The bed is still settling, its contact force falls 5 % a step at
     start-up and 1.6 % at the end of the run, and both samples lie in the later half of each
-    window. The bound 2 % is twice the largest. A fix averaging the wrong window would be a
-    whole step off (2-5 %), and a lost export would give zeros."""
+    window. The bound 2 % is twice the largest. A fix averaging the window of the step before
+    would be a whole step off, 5 % in the first steps, and a lost export would give zeros."""
     other = tmp_path / "every5"
     shutil.copytree(bed_copy, other, symlinks=True)
     _, every_step = diagnose(bed_copy, "")
