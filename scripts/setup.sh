@@ -8,6 +8,27 @@ cache="$root/.cache"
 mkdir -p "$cache"
 log() { printf '[setup] %s\n' "$*"; }
 
+# apt-get that waits while another apt (a fresh machine's apt-daily, or a second setup) holds the
+# package lock, instead of failing at once; any other error stops the script as before.
+# Its standard output is dropped: the steps below only need its errors.
+apt_get() {
+  local attempt err
+  for attempt in $(seq 1 40); do
+    if err=$(apt-get -o DPkg::Lock::Timeout=300 "$@" 2>&1 >/dev/null); then
+      [ -z "$err" ] || printf '%s\n' "$err" >&2
+      return 0
+    fi
+    if ! grep -q 'Could not get lock' <<<"$err"; then
+      printf '%s\n' "$err" >&2
+      return 1
+    fi
+    log "another apt holds the package lock; waiting (try $attempt of 40)"
+    sleep 15
+  done
+  printf '%s\n' "$err" >&2
+  return 1
+}
+
 # --- 1. Debian packages ------------------------------------------------------------------------
 packages=(openfoam libopenfoam liggghts libliggghts-dev python3-numpy python3-matplotlib python3-pytest python3-vtk9)
 missing=()
@@ -17,9 +38,9 @@ done
 if [ ${#missing[@]} -gt 0 ]; then
   log "installing ${missing[*]}"
   export DEBIAN_FRONTEND=noninteractive
-  apt-get update -qq
-  apt-get install -y -qq "${packages[@]}" >/dev/null
-  apt-get install -y -qq --no-install-recommends libopenmpi-dev >/dev/null
+  apt_get update -qq
+  apt_get install -y -qq "${packages[@]}"
+  apt_get install -y -qq --no-install-recommends libopenmpi-dev
 else
   log "Debian packages present"
 fi
@@ -31,11 +52,11 @@ if [ ! -f "$foam_src/.lninclude-done" ]; then
   sources=/etc/apt/sources.list.d/debian.sources
   if [ -f "$sources" ] && ! grep -q '^Types:.*deb-src' "$sources"; then
     sed -i 's/^Types: deb$/Types: deb deb-src/' "$sources"
-    apt-get update -qq
+    apt_get update -qq
   fi
   dl="$cache/openfoam-dl"
   mkdir -p "$dl"
-  (cd "$dl" && apt-get source --download-only -qq openfoam >/dev/null)
+  (cd "$dl" && apt_get source --download-only -qq openfoam)
   tarball=$(ls "$dl"/openfoam_*.orig.tar.* | head -n1)
   rm -rf "$foam_src" && mkdir -p "$foam_src"
   # Only src/ and applications/solvers/incompressible are needed (headers and the turbulence includes).

@@ -3,7 +3,8 @@
 
     tools/compare_voidage.py [--diameters 2 3 4] [--out docs/coupled-comparison.md]
 
-For each particle diameter (d/dx = 0.57, 0.86, 1.14 on the tutorial's 3.45 mm mesh) and each
+For each particle diameter (d/dx = 0.57, 0.86, 1.14 against the tutorial mesh's mean cell size,
+3.5 mm, the V^(1/3) the solver's case check reports) and each
 model (centre + cellValue, divided + cellValue, diffusion + sizeWeighted + smoothExchange) it
 runs tutorials/fluidisedBed (--short) in a temporary folder and tabulates the plateau error
 against the bed's buoyant weight, the mean deviation from Ergun below u_mf, the u_mf error
@@ -14,10 +15,15 @@ import json
 import os
 import re
 import subprocess
+import sys
 import tempfile
 import time
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+sys.path.insert(0, os.path.join(ROOT, "tools"))
+import case_profile  # noqa: E402
+
+BEGIN, END = "<!-- bed-comparison:begin -->", "<!-- bed-comparison:end -->"
 SOLVER = os.path.join(ROOT, "build", "bin", "cfdDemPisoFoam")
 MODELS = {
     "centre": ("centre", "", "cellValue"),
@@ -67,27 +73,25 @@ def main():
             for model in MODELS:
                 s, wall = run_case(os.path.join(scratch, f"d{d:g}-{model}"), d, model)
                 p = s["pass"]
-                dx = 0.00345
+                dx = 0.0035  # mean V^(1/3) of the tutorial mesh (tutorials/fluidisedBed/README.md)
                 row = (f"| {d:g} | {d * 1e-3 / dx:.2f} | {model} | {100 * p['plateau_rel_error']:.1f} % | "
                        f"{100 * p['ergun_rel_error']:.1f} % | {100 * p['umf_rel_error']:.1f} % | {wall:.0f} | "
                        f"{'yes' if p['all'] else 'no'} |")
                 print(row, flush=True)
                 lines.append(row)
-    # keep the settling-sphere section that tools/sphere_comparison.py maintains in the same file
-    kept = ""
+    block = (f"{BEGIN}\nMade by `tools/compare_voidage.py --diameters "
+             f"{' '.join(f'{d:g}' for d in args.diameters)}` on {time.strftime('%Y-%m-%d')} (2 cores, "
+             "shared with other work: wall times are indicative). The tutorial `fluidisedBed` with "
+             "`--short` (inlet ramp 0 -> 40 mm/s over 0.6 s); errors against the bed's buoyant weight "
+             "per area, Ergun at the bed's voidage, and the Ergun/bed-weight intersection (acceptance "
+             "of the d = 2 mm case: 5 %, 10 %, 15 %).\n\n" + "\n".join(lines) + f"\n{END}")
+    # Only the table's block is replaced: the hand-written findings and the settling-sphere
+    # section (tools/sphere_comparison.py) of the same file stay.
     if os.path.isfile(args.out):
-        old = open(args.out).read()
-        if "<!-- sphere-comparison:begin -->" in old:
-            kept = "\n" + old[old.index("<!-- sphere-comparison:begin -->"):]
-    with open(args.out, "w") as f:
-        f.write("# Voidage models in the coupled fluidised bed\n\n"
-                f"Made by `tools/compare_voidage.py --diameters {' '.join(f'{d:g}' for d in args.diameters)}` "
-                f"on {time.strftime('%Y-%m-%d')} (2 cores, shared with other work: wall times are indicative). "
-                "The tutorial `fluidisedBed` with `--short` (inlet ramp 0 -> 40 mm/s over 0.6 s); "
-                "errors against the bed's buoyant weight per area, Ergun at the bed's voidage, and the "
-                "Ergun/bed-weight intersection (acceptance of the d = 2 mm case: 5 %, 10 %, 15 %).\n\n")
-        f.write("\n".join(lines) + "\n" + kept)
-
+        case_profile.replace_block(args.out, BEGIN, END, block)
+    else:
+        with open(args.out, "w") as f:
+            f.write("# Voidage models in the coupled fluidised bed\n\n" + block + "\n")
 
 if __name__ == "__main__":
     main()

@@ -12,7 +12,7 @@
    interpolation cellValue and sizeWeighted; plus `diffusion` with the code's earlier defaults
    (bandwidth 1.5, form paper, smoothExchange no; the defaults are now the recommended settings)
    and the recommended settings without smoothExchange, both + sizeWeighted.
-2. Fluidised bed, tutorials/fluidisedBed --short, d = 2 mm (d/dx = 0.58): centre, divided and
+2. Fluidised bed, tutorials/fluidisedBed --short, d = 2 mm (d/dx = 0.57): centre, divided and
    diffusion as in tools/compare_voidage.py (its run_case); error = |u_mf - u_mf,Ergun| / u_mf,Ergun
    as reported by the tutorial's postprocess.py (`pass.umf_rel_error`). --no-bed skips it.
 
@@ -124,7 +124,7 @@ def mark_front(rows):
 def markdown(rows, command, when):
     title = {"sphere": f"Settling sphere, d/dx = {DDX:g}: terminal velocity against Schiller-Naumann "
                        f"({sc.reference()[0] * 1e3:.1f} mm/s)",
-             "bed": "Fluidised bed `--short`, d = 2 mm (d/dx = 0.58): u_mf against the Ergun / bed-weight "
+             "bed": "Fluidised bed `--short`, d = 2 mm (d/dx = 0.57): u_mf against the Ergun / bed-weight "
                     "intersection"}
     out = ["# Run time against error (Pareto)", "",
            f"Made by `{command}` on {when} (2 cores shared with other work, solver under `nice -n 5`: run times "
@@ -188,7 +188,7 @@ def plot(rows, path):
         ax.set_ylabel("|terminal velocity error| vs Schiller-Naumann (%)" if case == "sphere"
                       else "|u_mf error| vs Ergun / bed weight (%)")
         ax.set_title(f"Settling sphere, d/dx = {DDX:g}" if case == "sphere"
-                     else "Fluidised bed --short, d = 2 mm (d/dx = 0.58)")
+                     else "Fluidised bed --short, d = 2 mm (d/dx = 0.57)")
         if case == "sphere":
             ax.set_yscale("log")
         else:

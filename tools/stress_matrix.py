@@ -19,7 +19,8 @@ runControl, blockMeshDict, 0/U, the DEM parameters and run script), runs cfdDemP
 
 --ci runs the CI subset (about 2-3 minutes on 2 cores); --only runs the named cases (a name
 ending in * is a prefix); --list prints the case names. --keep DIR keeps the run folders in DIR
-(default: a temporary folder that is removed). --json writes the results, --markdown the table.
+(default: a temporary folder that is removed). --json writes the results; --markdown FILE writes
+the table between FILE's stress-matrix markers, keeping the text around them (docs/robustness.md).
 Exit code: 0 when every case passes its invariants, 1 otherwise.
 
 Invariants (column "ok"): completed, or refused before the first step with a FOAM FATAL message;
@@ -1066,6 +1067,26 @@ def run_matrix(cases, work=None, timeout=900, progress=True):
     return results, time.time() - t0, bases.seconds
 
 
+MARKDOWN_BEGIN, MARKDOWN_END = "<!-- stress-matrix:begin -->", "<!-- stress-matrix:end -->"
+
+
+def write_markdown(path, table_text):
+    """Writes the table between the stress-matrix markers of `path`, keeping the hand-written
+    text around them (docs/robustness.md); a file without the markers gets the block appended, a
+    new file holds the block alone."""
+    block = f"{MARKDOWN_BEGIN}\n{table_text}\n{MARKDOWN_END}"
+    if not path.is_file():
+        path.write_text(block + "\n")
+        return
+    text = path.read_text()
+    if MARKDOWN_BEGIN in text and MARKDOWN_END in text:
+        head, rest = text.split(MARKDOWN_BEGIN, 1)
+        text = head + block + rest.split(MARKDOWN_END, 1)[1]
+    else:
+        text = text.rstrip("\n") + "\n\n" + block + "\n"
+    path.write_text(text)
+
+
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--ci", action="store_true", help="the CI subset")
@@ -1091,7 +1112,7 @@ def main(argv=None):
             f"(of which {setup:.0f} s preparing the tutorial bases).")
     print(head + "\n\n" + text)
     if args.markdown:
-        Path(args.markdown).write_text(head + "\n\n" + text + "\n")
+        write_markdown(Path(args.markdown), head + "\n\n" + text)
     if args.json:
         Path(args.json).write_text(json.dumps({"command": command, "total_s": total, "setup_s": setup,
                                                "results": results}, indent=1, default=str))

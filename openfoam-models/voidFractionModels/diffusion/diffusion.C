@@ -23,10 +23,10 @@ namespace
 {
     using namespace Foam;
 
-    //- Default kernel bandwidth b/d (docs/voidage-accuracy.md): of 0.5, 0.75, 1, 1.5, 2 the
-    //  smallest that keeps alpha_p <= 0.74 at solid fraction 0.5 for every d/h in [1, 3]
-    //  (b = 1 reaches 0.97 at d/h = 1); it cuts PCM's RMS deviation from the nominal fraction
-    //  at d/h = 2 by a factor of 20 or more.
+    //- Default kernel bandwidth b/d (docs/voidage-accuracy.md, docs/models.md): on random
+    //  packings at solid fraction 0.5 it keeps alpha_p <= 0.74 for every d/h in [1, 3] with a
+    //  margin (peak 0.664; b = 1.25 peaks at 0.733, b = 1 at 0.878), and it cuts PCM's RMS
+    //  deviation from the nominal fraction at d/h = 2 by a factor of 20 or more.
     const scalar defaultBandwidth = 1.5;
 
     bool isDiffusionPatch(const fvPatch& p)

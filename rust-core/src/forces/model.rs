@@ -37,7 +37,7 @@ pub enum ForceModel {
 /// |---|---|---|---|---|
 /// | `g` | gravity, m/s^2 (from `constant/g`) | vector | yes | - |
 /// | `ErgunWenYuDragProps` | drag settings | [`ErgunWenYu`] | no | [`ErgunWenYu::default`] |
-/// | `Cvm` | virtual-mass coefficient | scalar >= 0 | no | 0.5 |
+/// | `coefficient` | C_vm, the virtual-mass coefficient | scalar >= 0 | no | 0.5 |
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct ForceModelSettings {
     /// Gravity g, m/s^2.
@@ -139,6 +139,13 @@ mod tests {
         let mut settings = ForceModelSettings::new([0.0, f64::NAN, -9.81]);
         assert!(ForceModel::from_name("Archimedes", &settings).is_err());
         settings.virtual_mass_coefficient = -0.5;
-        assert!(ForceModel::from_name("virtualMass", &settings).is_err());
+        // The error names the keyword of virtualMassProps that the user wrote.
+        assert!(matches!(
+            ForceModel::from_name("virtualMass", &settings),
+            Err(CouplingError::OutOfRange {
+                key: "coefficient",
+                ..
+            })
+        ));
     }
 }

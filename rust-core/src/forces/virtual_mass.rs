@@ -27,7 +27,7 @@ use crate::particles::ParticleView;
 ///
 /// | Property | Description | Type | Required | Default |
 /// |---|---|---|---|---|
-/// | `Cvm` | virtual-mass coefficient (0.5 for a sphere) | scalar >= 0 | no | 0.5 |
+/// | `coefficient` | C_vm, the virtual-mass coefficient (0.5 for a sphere) | scalar >= 0 | no | 0.5 |
 #[derive(Debug, Clone, PartialEq)]
 pub struct VirtualMass {
     coefficient: f64,
@@ -50,11 +50,11 @@ impl VirtualMass {
     pub const DEFAULT_COEFFICIENT: f64 = 0.5;
 
     /// # Errors
-    /// [`CouplingError::OutOfRange`] (`Cvm`) unless finite and `>= 0`.
+    /// [`CouplingError::OutOfRange`] (`coefficient`, the keyword of `virtualMassProps`) unless finite and `>= 0`.
     pub fn new(coefficient: f64) -> Result<Self> {
         if !(coefficient.is_finite() && coefficient >= 0.0) {
             return Err(CouplingError::OutOfRange {
-                key: "Cvm",
+                key: "coefficient",
                 value: coefficient,
                 valid: "[0, inf)",
             });
