@@ -191,6 +191,34 @@ impl Case {
     }
 }
 
+/// The largest interior solid fraction before bounding, or, when the model's own field is all
+/// there is to read (`diffusion`) and it reaches 1 - alphaMin there, only that it was clipped.
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+enum InteriorPeak {
+    #[default]
+    Unknown,
+    Value(f64),
+    Clipped,
+}
+
+impl InteriorPeak {
+    fn markdown(self) -> String {
+        match self {
+            Self::Value(x) => fmt_g(x),
+            Self::Clipped => format!("> {}", fmt_g(1.0 - ALPHA_MIN)),
+            Self::Unknown => "-".into(),
+        }
+    }
+
+    fn csv(self) -> String {
+        match self {
+            Self::Value(x) => format!("{x:e}"),
+            Self::Clipped => "clipped".into(),
+            Self::Unknown => String::new(),
+        }
+    }
+}
+
 #[derive(Debug, Clone, Default)]
 struct Row {
     phi: f64,
@@ -199,6 +227,8 @@ struct Row {
     particles: usize,
     model: String,
     max_solid: f64,
+    /// Largest solid fraction of the interior cells before bounding (see [`interior_peak`]).
+    max_solid_interior: InteriorPeak,
     conservation: f64,
     rms_exact: f64,
     rms_filtered: f64,
@@ -389,6 +419,68 @@ fn interleaved_times(case: &Case, models: &[Model], reps: usize) -> Result<Vec<f
     Ok(times)
 }
 
+/// The largest solid fraction over the interior cells (at least max(d, h) from the walls) before
+/// bounding. The box's walls cut through the periodic packing, and a particle crossing a wall
+/// gives the shares that fall outside to its host cell (`divided`: the satellite points outside
+/// the box), so the peak over all cells can come from the wall cells alone; the interior peak is
+/// what a particle inside a mesh gets. For `centre` and `divided` it is summed here from the
+/// models' definitions (the whole volume in the host cell; V_p / 29 at each satellite point's
+/// cell, a point outside the box to the host cell): independent of the model code, and
+/// not clipped. For `diffusion` the bounded field is read, which holds the value unless it
+/// reached 1 - alphaMin.
+fn interior_peak(case: &Case, model: Model, solid: &[f64]) -> Result<InteriorPeak> {
+    if case.interior.is_empty() {
+        // The cost scenes (random positions) have no interior statistics.
+        return Ok(InteriorPeak::Unknown);
+    }
+    let mesh = &case.mesh;
+    let particles = case.view()?;
+    let deposit: Option<Vec<f64>> = match model {
+        Model::Centre => {
+            let mut v = vec![0.0; mesh.n_cells()];
+            for i in 0..particles.len() {
+                v[case.cells[i] as usize] += particles.volume(i);
+            }
+            Some(v)
+        }
+        Model::Divided => {
+            let divided = DividedVoidage::new(ALPHA_MIN)?;
+            let mut points = [[0.0; 3]; SATELLITES];
+            let mut v = vec![0.0; mesh.n_cells()];
+            for i in 0..particles.len() {
+                divided.satellites_of(&particles, i, &mut points);
+                let share = particles.volume(i) / SATELLITES as f64;
+                for p in &points {
+                    let c = mesh.cell_or_none(*p);
+                    let c = if c < 0 { case.cells[i] } else { c };
+                    v[c as usize] += share;
+                }
+            }
+            Some(v)
+        }
+        Model::Diffusion { .. } => None,
+    };
+    let peak = match deposit {
+        Some(v) => InteriorPeak::Value(
+            case.interior
+                .iter()
+                .map(|&c| v[c] / mesh.volumes[c])
+                .fold(0.0, f64::max),
+        ),
+        None => {
+            let top = case.interior.iter().map(|&c| solid[c]).fold(0.0, f64::max);
+            // Bounding writes alpha_f = alphaMin exactly, so a clipped cell reads 1 - alphaMin up
+            // to the round-off of 1 - (1 - x).
+            if top >= 1.0 - ALPHA_MIN - 1e-12 {
+                InteriorPeak::Clipped
+            } else {
+                InteriorPeak::Value(top)
+            }
+        }
+    };
+    Ok(peak)
+}
+
 fn evaluate(case: &Case, model: Model, reps: usize) -> Result<Row> {
     let mesh = &case.mesh;
     let dmesh = mesh.diffusion_mesh()?;
@@ -433,6 +525,7 @@ fn evaluate(case: &Case, model: Model, reps: usize) -> Result<Row> {
         }
         _ => (case.exact.clone(), 0),
     };
+    let max_solid_interior = interior_peak(case, model, &solid)?;
     let cells = &case.interior;
     Ok(Row {
         phi: case.phi_target,
@@ -441,6 +534,7 @@ fn evaluate(case: &Case, model: Model, reps: usize) -> Result<Row> {
         particles: particles.len(),
         model: model.name(),
         max_solid,
+        max_solid_interior,
         conservation,
         rms_exact: rms(cells, |c| solid[c] - case.exact[c]),
         rms_filtered: rms(cells, |c| solid[c] - filtered[c]),
@@ -566,21 +660,22 @@ fn fmt_g(x: f64) -> String {
 
 fn table_header(out: &mut String) {
     out.push_str(
-        "| solid fraction | d/h | cells | particles | model | max alpha_p | conservation | RMS vs exact | RMS vs filtered exact | RMS vs nominal | wall us/step | ns/particle | ns/cell | sub-steps |\n",
+        "| solid fraction | d/h | cells | particles | model | max alpha_p | max alpha_p interior | conservation | RMS vs exact | RMS vs filtered exact | RMS vs nominal | wall us/step | ns/particle | ns/cell | sub-steps |\n",
     );
-    out.push_str("|---|---|---|---|---|---|---|---|---|---|---|---|---|---|\n");
+    out.push_str("|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|\n");
 }
 
 fn table_row(out: &mut String, r: &Row) {
     let _ = writeln!(
         out,
-        "| {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {:.0} | {:.1} | {:.2} | {} |",
+        "| {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {:.0} | {:.1} | {:.2} | {} |",
         fmt_g(r.phi),
         r.ratio,
         r.cells,
         r.particles,
         r.model,
         fmt_g(r.max_solid),
+        r.max_solid_interior.markdown(),
         fmt_g(r.conservation),
         fmt_g(r.rms_exact),
         fmt_g(r.rms_filtered),
@@ -693,12 +788,12 @@ fn run(s: &Settings) -> std::result::Result<(), Box<dyn std::error::Error>> {
     std::fs::create_dir_all(&s.out)?;
     let csv_path = s.out.join("voidage-accuracy.csv");
     let mut csv = String::from(
-        "phi,ratio,cells,particles,model,max_solid,conservation,rms_exact,rms_filtered,rms_nominal,rms_exact_nominal,time_us,ns_per_particle,ns_per_cell,substeps\n",
+        "phi,ratio,cells,particles,model,max_solid,conservation,rms_exact,rms_filtered,rms_nominal,rms_exact_nominal,time_us,ns_per_particle,ns_per_cell,substeps,max_solid_interior\n",
     );
     for r in rows.iter().chain(&variant_rows) {
         let _ = writeln!(
             csv,
-            "{},{},{},{},{},{:e},{:e},{:e},{:e},{:e},{:e},{:e},{:e},{:e},{}",
+            "{},{},{},{},{},{:e},{:e},{:e},{:e},{:e},{:e},{:e},{:e},{:e},{},{}",
             r.phi,
             r.ratio,
             r.cells,
@@ -713,7 +808,8 @@ fn run(s: &Settings) -> std::result::Result<(), Box<dyn std::error::Error>> {
             r.time_us,
             r.ns_per_particle,
             r.ns_per_cell,
-            r.substeps
+            r.substeps,
+            r.max_solid_interior.csv()
         );
     }
     std::fs::write(&csv_path, csv)?;
@@ -924,7 +1020,13 @@ fn report(
          *Filtered exact* is that reference smoothed by the model's own kernel (its Gamma, tau \
          and operator): the part of the difference that is discretisation, not smoothing. RMS \
          values are over the interior cells (at least max(d, h) from the walls). *max alpha_p* is \
-         the largest cell solid fraction before bounding (alphaMin 0.01 here). *Conservation* is \
+         the largest cell solid fraction before bounding (alphaMin 0.01 here), over every cell; \
+         *max alpha_p interior* the same over the interior cells. The walls cut through the \
+         periodic packing, and a particle crossing a wall gives the shares that fall outside the \
+         box to its host cell (`divided`: its satellite points outside), so for `divided` the \
+         first can come from the wall cells alone; the second is what a particle inside a mesh \
+         gets (summed from the model's definition for `centre` and `divided`; read from the \
+         bounded field for `diffusion`, `> 0.99` where that was clipped). *Conservation* is \
          |sum of cell solid volume + clipped volume - particle volume| / particle volume. Wall \
          time is the best of repeated calls of the Rust model alone (one core; for `divided` \
          including the location of the 29 points by the box formula; the mesh checked once, \
@@ -1065,4 +1167,54 @@ fn report(
     step_table(&mut out, step_costs, &diff);
     out.push_str("\n![run time against error](voidage-accuracy.png)\n");
     out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// One particle of d = 2h on an 8^3 box: centred in an interior cell and, apart, crossing a
+    /// wall. The wall particle's outside satellite points all go to its host cell, a wall cell,
+    /// so it leaves the interior peak alone; in the interior one cell gets the centre and the
+    /// eight inner diagonal points (0.651 r / sqrt 3 = 0.376 h from the centre): 9/29 of the
+    /// particle, 1.30 of the cell. `centre` puts the whole particle, 4.19, in its cell.
+    #[test]
+    fn the_interior_peak_leaves_the_wall_cells_out() {
+        let h = 1e-3;
+        let mesh = BoxMesh::new(8, h);
+        let d = 2.0 * h;
+        let positions = vec![[4.5 * h, 4.5 * h, 4.5 * h], [0.1 * h, 1.5 * h, 6.5 * h]];
+        let cells = positions.iter().map(|&x| mesh.cell_of(x) as i32).collect();
+        let interior = (0..mesh.n_cells())
+            .filter(|&c| mesh.interior(c, d))
+            .collect();
+        let case = Case {
+            phi_target: 0.0,
+            seed: 0,
+            acceptance: 1.0,
+            order: f64::NAN,
+            ratio: 2.0,
+            positions,
+            radii: vec![0.5 * d; 2],
+            cells,
+            mesh,
+            phi: 0.0,
+            exact: vec![0.0; 512],
+            interior,
+        };
+        let volume = std::f64::consts::PI / 6.0 * 8.0;
+        let peak = |model| match interior_peak(&case, model, &[]).unwrap() {
+            InteriorPeak::Value(x) => x,
+            other => panic!("{other:?}"),
+        };
+        assert!((peak(Model::Divided) - 9.0 / 29.0 * volume).abs() < 1e-12);
+        assert!((peak(Model::Centre) - volume).abs() < 1e-12);
+        // Over every cell the wall particle's host cell holds more than the interior peak.
+        let row = evaluate(&case, Model::Divided, 1).unwrap();
+        assert!(
+            row.max_solid > 9.0 / 29.0 * volume + 0.5,
+            "{}",
+            row.max_solid
+        );
+    }
 }
