@@ -19,7 +19,11 @@ import sys
 
 def replace_block(path, begin, end, block):
     """Writes `block` (which starts with `begin` and ends with `end`) over the old block between
-    those markers in the file at `path`, or appends it if the file has none."""
+    those markers in the file at `path`, or appends it if the file has none; a missing file is
+    written with the block alone. The text outside the markers stays as it was."""
+    if not os.path.isfile(path):
+        open(path, "w").write(block + "\n")
+        return
     text = open(path).read()
     if begin in text:
         text = text[:text.index(begin)] + block + text[text.index(end) + len(end):]

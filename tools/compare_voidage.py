@@ -93,5 +93,6 @@ def main():
         with open(args.out, "w") as f:
             f.write("# Voidage models in the coupled fluidised bed\n\n" + block + "\n")
 
+
 if __name__ == "__main__":
     main()

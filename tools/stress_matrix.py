@@ -50,6 +50,8 @@ SOLVER = ROOT / "build" / "bin" / "cfdDemPisoFoam"
 TUTORIALS = ROOT / "tutorials"
 sys.path.insert(0, str(TUTORIALS / "common"))
 import analytic  # noqa: E402
+sys.path.insert(0, str(ROOT / "tools"))
+import case_profile  # noqa: E402
 
 ALPHA_MIN = 0.3
 # The coupling log prints 12 significant digits: each of the three volumes carries a relative
@@ -1072,19 +1074,9 @@ MARKDOWN_BEGIN, MARKDOWN_END = "<!-- stress-matrix:begin -->", "<!-- stress-matr
 
 def write_markdown(path, table_text):
     """Writes the table between the stress-matrix markers of `path`, keeping the hand-written
-    text around them (docs/robustness.md); a file without the markers gets the block appended, a
-    new file holds the block alone."""
+    text around them (docs/robustness.md), with the block writer the profiling tools use."""
     block = f"{MARKDOWN_BEGIN}\n{table_text}\n{MARKDOWN_END}"
-    if not path.is_file():
-        path.write_text(block + "\n")
-        return
-    text = path.read_text()
-    if MARKDOWN_BEGIN in text and MARKDOWN_END in text:
-        head, rest = text.split(MARKDOWN_BEGIN, 1)
-        text = head + block + rest.split(MARKDOWN_END, 1)[1]
-    else:
-        text = text.rstrip("\n") + "\n\n" + block + "\n"
-    path.write_text(text)
+    case_profile.replace_block(str(path), MARKDOWN_BEGIN, MARKDOWN_END, block)
 
 
 def main(argv=None):
