@@ -8,6 +8,7 @@ from conftest import ROOT
 sys.path.insert(0, str(ROOT / "tools"))
 import case_profile  # noqa: E402
 import compare_voidage  # noqa: E402
+import sphere_comparison  # noqa: E402
 import stress_matrix  # noqa: E402
 
 HAND_WRITTEN = "# Title\n\nfindings written by hand\n\n"
@@ -45,6 +46,16 @@ def test_the_bed_comparison_keeps_the_findings_and_the_sphere_section(tmp_path):
                                + sphere)
 
 
+def test_the_sphere_comparison_replaces_only_its_section(tmp_path):
+    """sphere_comparison.py writes below the bed comparison's block in the same file."""
+    doc = tmp_path / "coupled-comparison.md"
+    begin, end = sphere_comparison.BEGIN, sphere_comparison.END_MARK
+    bed = f"{compare_voidage.BEGIN}\nbed table\n{compare_voidage.END}\n\n"
+    doc.write_text(HAND_WRITTEN + bed + f"{begin}\nold\n{end}" + AFTER)
+    sphere_comparison.replace_section(doc, "new sphere table\n\n")
+    assert doc.read_text() == HAND_WRITTEN + bed + f"{begin}\nnew sphere table\n{end}" + AFTER
+
+
 def test_the_committed_docs_hold_the_markers():
     """Without its markers a tool appends a second table instead of replacing the first."""
     robustness = (ROOT / "docs" / "robustness.md").read_text()
@@ -53,3 +64,5 @@ def test_the_committed_docs_hold_the_markers():
     comparison = (ROOT / "docs" / "coupled-comparison.md").read_text()
     assert comparison.count(compare_voidage.BEGIN) == 1
     assert comparison.count(compare_voidage.END) == 1
+    assert comparison.count(sphere_comparison.BEGIN) == 1
+    assert comparison.count(sphere_comparison.END_MARK) == 1

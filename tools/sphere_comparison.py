@@ -279,16 +279,9 @@ def drag_law_slip(alpha, switch=0.8):
 
 
 def replace_section(path, section):
-    """Puts section between the markers in path (appended when the markers are missing)."""
-    path = Path(path)
-    text = path.read_text() if path.is_file() else ""
-    block = f"{BEGIN}\n{section.rstrip()}\n{END_MARK}\n"
-    if BEGIN in text and END_MARK in text:
-        head, rest = text.split(BEGIN, 1)
-        text = head + block + rest.split(END_MARK, 1)[1].lstrip("\n")
-    else:
-        text = text.rstrip("\n") + "\n\n" + block
-    path.write_text(text)
+    """Puts section between the markers in path (appended when the markers are missing; the rest
+    of the file kept), with the block writer of the other tools."""
+    sm.case_profile.replace_block(str(path), BEGIN, END_MARK, f"{BEGIN}\n{section.rstrip()}\n{END_MARK}")
 
 
 def pct(x, spec="+.1f"):
