@@ -125,15 +125,64 @@ def test_reference_is_the_sphere_cell_overlap(result):
 
 def test_reported_rms_is_that_of_the_written_fields(result):
     exact = read_field(result["case"] / "0" / "exactSolidFraction")
-    margin = 2                                   # max(d, h) = 2 cells from every wall
-    idx = np.arange(N ** 3)
-    i, j, k = idx % N, (idx // N) % N, idx // (N * N)
-    interior = np.all([(a >= margin) & (a < N - margin) for a in (i, j, k)], axis=0)
+    interior = interior_mask()
     for name in ("divided", "diffusion"):
         solid = read_field(result["case"] / "0" / f"solidFraction_{name}")
         rms = np.sqrt(np.mean((solid[interior] - exact[interior]) ** 2))
         assert float(result["rows"][name]["rms_exact"]) == pytest.approx(rms, rel=1e-9), name
         assert int(result["rows"][name]["interior_cells"]) == interior.sum()
+
+
+def satellite_offsets():
+    """divided's 29 points in radii (rust-core/src/voidage/divided.rs, from its definition): the
+    centre, then the 6 axis and 8 diagonal directions at (8/29)^(1/3) and, turned by 45 degrees
+    about z, at (22/29)^(1/3)."""
+    a = 1 / np.sqrt(3)
+    axes = [[1, 0, 0], [-1, 0, 0], [0, 1, 0], [0, -1, 0], [0, 0, 1], [0, 0, -1]]
+    diagonals = [[sx * a, sy * a, sz * a] for sx in (1, -1) for sy in (1, -1) for sz in (1, -1)]
+    dirs = np.array(axes + diagonals, dtype=float)
+    c = s = np.sqrt(0.5)
+    turned = np.stack([c * dirs[:, 0] - s * dirs[:, 1], s * dirs[:, 0] + c * dirs[:, 1],
+                       dirs[:, 2]], axis=1)
+    return np.vstack([[0, 0, 0], (8 / 29) ** (1 / 3) * dirs, (22 / 29) ** (1 / 3) * turned])
+
+
+def interior_mask(margin=2):
+    """The cells at least max(d, h) = 2 cells from every wall."""
+    idx = np.arange(N ** 3)
+    i, j, k = idx % N, (idx // N) % N, idx // (N * N)
+    return np.all([(a >= margin) & (a < N - margin) for a in (i, j, k)], axis=0)
+
+
+def test_interior_peak_is_that_of_the_model_definitions(result):
+    centres, rows = result["centres"], result["rows"]
+    interior = interior_mask()
+    cell = np.array([1, N, N * N])
+    vp = np.pi / 6 * D ** 3 / H ** 3
+    centre = np.zeros(N ** 3)
+    np.add.at(centre, np.floor(centres / H).astype(int) @ cell, vp)
+    # divided: V_p / 29 at each satellite point's cell; a point outside the box goes to the host
+    # cell, which is then within d/2 of a wall, so never interior.
+    points = (centres[:, None, :] + D / 2 * satellite_offsets()[None, :, :]).reshape(-1, 3)
+    ijk = np.floor(points / H).astype(int)
+    outside = np.any((ijk < 0) | (ijk >= N), axis=1)
+    host = np.repeat(np.floor(centres / H).astype(int), 29, axis=0)
+    ijk[outside] = host[outside]
+    divided = np.zeros(N ** 3)
+    np.add.at(divided, ijk @ cell, vp / 29)
+    assert outside.any()  # the FCC lattice's outer spheres cross the walls
+    for name, expected in (("centre", centre), ("divided", divided)):
+        peak = float(rows[name]["max_solid_interior"])
+        assert peak == pytest.approx(expected[interior].max(), rel=1e-12), name
+        assert float(rows[name]["max_solid"]) == pytest.approx(expected.max(), rel=1e-12), name
+    # Unclipped: the interior peaks of centre (a d/h = 2 sphere in one cell) and divided pass 1.
+    assert float(rows["centre"]["max_solid_interior"]) == pytest.approx(vp, rel=1e-12)
+    assert float(rows["divided"]["max_solid_interior"]) > 1
+    # diffusion's is read from its bounded field, which stays below 1 - alphaMin here.
+    for name in ("diffusion", "diffusionPaper"):
+        field = read_field(result["case"] / "0" / f"solidFraction_{name}")
+        assert float(rows[name]["max_solid_interior"]) == pytest.approx(field[interior].max(),
+                                                                         rel=1e-9), name
 
 
 def test_diffusion_keeps_coarse_particles_below_close_packing(result):
@@ -171,6 +220,7 @@ def test_two_ranks_give_the_serial_numbers(result, tmp_path):
         assert float(rows[name]["conservation"]) <= 1e-12, name
         for key in ("particles", "interior_cells", "clipped_cells"):
             assert rows[name][key] == serial[key], (name, key)
-        for key in ("max_solid", "rms_exact", "rms_filtered", "rms_nominal", "rms_exact_nominal"):
+        for key in ("max_solid", "max_solid_interior", "rms_exact", "rms_filtered", "rms_nominal",
+                    "rms_exact_nominal"):
             assert float(rows[name][key]) == pytest.approx(float(serial[key]), rel=1e-12, abs=1e-15), \
                 (name, key)

@@ -71,7 +71,8 @@ RUST_NAMES = {
     "diffusionPaper": "diffusion paper b=1.5 N=1",
     "diffusion": "diffusion conservative b=1.5 N=1",
 }
-METRICS = ("max_solid", "rms_exact", "rms_filtered", "rms_nominal", "rms_exact_nominal")
+METRICS = ("max_solid", "max_solid_interior", "rms_exact", "rms_filtered", "rms_nominal",
+           "rms_exact_nominal")
 
 HEADER = """\
 FoamFile
@@ -94,7 +95,7 @@ class Agreement:
     def add(self, row, ref, where):
         self.pairs += 1
         for m in METRICS:
-            d = abs(float(row[m]) - float(ref[m]))
+            d = difference(row[m], ref[m])
             if d >= self.worst[m][0]:
                 self.worst[m] = (d, where)
 
@@ -280,9 +281,23 @@ def run_utility(case, parallel=False, reuse=False):
     return {r["configuration"]: r for r in read_csv(results)}
 
 
+def number(x):
+    """A CSV value as a float: an interior peak may be "clipped" (reached 1 - alphaMin: inf)."""
+    return math.inf if x == "clipped" else float(x)
+
+
+def difference(a, b):
+    """|a - b| of two CSV values; two clipped peaks agree, a clipped and a finite one do not."""
+    return 0.0 if a == b == "clipped" else abs(number(a) - number(b))
+
+
 def rel(a, b):
-    a, b = float(a), float(b)
-    return abs(a - b) / max(abs(b), 1e-300)
+    return 0.0 if a == b == "clipped" else difference(a, b) / max(abs(number(b)), 1e-300)
+
+
+def fmt_peak(x):
+    """An interior peak as the utility's Markdown writes it ("> 0.990": clipped at alphaMin 0.01)."""
+    return "> 0.990" if x == "clipped" else fmt(x)
 
 
 def fmt(x):
@@ -468,7 +483,7 @@ def find(rows, mesh, phi, ratio, name):
 
 def value(rows, mesh, phi, ratio, name, metric):
     r = find(rows, mesh, phi, ratio, name)
-    return float(r[metric]) if r else float("nan")
+    return number(r[metric]) if r else float("nan")
 
 
 MESH_TEXT = {
@@ -516,7 +531,11 @@ def write_report(path, rows, packings, cross, convergence, bandwidths, parallel,
         "and divided do not smooth, so for them it is the reference. RMS values are over the "
         "interior cells, whose vertices are all at least max(d, V^(1/3)) from the boundary "
         "(the Rust tool's test on a box). *max alpha_p* is the largest cell solid fraction "
-        "before bounding (alphaMin 0.01); *conservation* |sum V_c alpha_p,c + clipped - "
+        "before bounding (alphaMin 0.01); *max alpha_p interior* the same over the interior "
+        "cells, for centre and divided summed in the utility from the models' definitions (the "
+        "volume in the host cell; V_p/29 in the cell of each satellite point), so not clipped, "
+        "and for diffusion read from the bounded field (> 0.990: clipped; the Rust tool's "
+        "column); *conservation* |sum V_c alpha_p,c + clipped - "
         "particle volume| / particle volume. *diffusion* is the OpenFOAM default (form "
         "conservative, bandwidth 1.5, diffusionSteps 1), *diffusionPaper* form paper (the Rust "
         "tool's `paper` rows). d/h is against the mean cell size h = L/n.",
@@ -591,16 +610,18 @@ def write_report(path, rows, packings, cross, convergence, bandwidths, parallel,
         lines += [
             f"## {mesh.capitalize()} mesh: all packings",
             "",
-            "| solid fraction | d/h | cells | particles | model | max alpha_p | conservation "
+            "| solid fraction | d/h | cells | particles | model | max alpha_p "
+            "| max alpha_p interior | conservation "
             "| RMS vs exact | RMS vs filtered exact | RMS vs nominal | RMS exact vs nominal "
             "| wall us/call | first call us |",
-            "|---|---|---|---|---|---|---|---|---|---|---|---|---|",
+            "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|",
         ]
         for r in rows:
             if r["mesh"] == mesh:
                 lines.append(
                     f"| {r['phi']} | {r['ratio']:g} | {r['cells']} | {r['particles']} "
-                    f"| {r['configuration']} | {fmt(r['max_solid'])} | {fmt(r['conservation'])} "
+                    f"| {r['configuration']} | {fmt(r['max_solid'])} "
+                    f"| {fmt_peak(r['max_solid_interior'])} | {fmt(r['conservation'])} "
                     f"| {fmt(r['rms_exact'])} | {fmt(r['rms_filtered'])} | {fmt(r['rms_nominal'])} "
                     f"| {fmt(r['rms_exact_nominal'])} | {float(r['time_us']):.0f} "
                     f"| {float(r['first_call_us']):.0f} |")
@@ -666,10 +687,14 @@ def findings(rows, packings, bandwidths):
         worst = max((value(rows, mesh, 0.5, q, "diffusion", "max_solid"), q) for q in (1.0, 2.0, 3.0))
         centre = min(value(rows, mesh, 0.5, q, "centre", "max_solid") for q in (1.0, 2.0, 3.0))
         divided = max(value(rows, mesh, 0.5, q, "divided", "max_solid") for q in (1.0, 2.0, 3.0))
+        inner = [value(rows, mesh, 0.5, q, "divided", "max_solid_interior") for q in (1.0, 2.0, 3.0)]
         out.append(
             f"- {mesh}, solid fraction 0.5, d/h 1-3: diffusion (default) max alpha_p at most "
             f"{worst[0]:.3f} (d/h {worst[1]:g}; <= 0.74: {'yes' if worst[0] <= 0.74 else 'NO'}); "
-            f"centre at least {centre:.2f}, divided up to {divided:.2f}")
+            f"centre at least {centre:.2f}, divided up to {divided:.2f} over all cells and "
+            f"{' / '.join(f'{x:.2f}' for x in inner)} over the interior cells at d/h 1 / 2 / 3 "
+            "(the all-cell peak comes from particles cut by the boundary, whose satellite points "
+            "outside go to the host cell)")
         ratios = []
         for phi in PHIS:
             d = value(rows, mesh, phi, 2.0, "diffusion", "rms_nominal")

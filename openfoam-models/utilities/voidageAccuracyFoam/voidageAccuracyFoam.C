@@ -8,7 +8,9 @@ Description
     from a dictionary by voidFractionModel::New, exactly as cfdDemCoupling
     does, and calling the Rust library) are fed a fixed sphere packing on
     the case's polyMesh. For every configuration it reports the largest
-    cell solid fraction before bounding, the volume conservation error, the
+    cell solid fraction before bounding (over all cells, and over the
+    interior cells: for centre and divided summed from the models'
+    definitions, unclipped), the volume conservation error, the
     RMS deviation of the solid fraction from the exact sphere-cell overlap,
     from that overlap filtered by the model's own kernel and from the
     nominal solid fraction over the interior cells, and the wall time per
@@ -81,6 +83,7 @@ Usage
 #include "zeroGradientFvPatchFields.H"
 #include "voidFractionModel.H"
 #include "modelSelection.H"
+#include "divided.H"
 
 #include <chrono>
 #include <cmath>
@@ -446,11 +449,74 @@ volScalarField solidField(const fvMesh& mesh, const word& name, const scalarFiel
 }
 
 
+//- Largest solid fraction over the interior cells of all ranks before bounding. The peak over
+//  all cells can come from a particle cut by a wall alone (the shares outside the mesh go to its
+//  host cell); this is what a particle inside the mesh gets. For centre and divided it is summed
+//  here from the models' definitions, independent of the model code and not clipped: V_p in the
+//  host cell; V_p/29 in the cell of each satellite point x_p + r_p o_k (the offsets o_k from the
+//  Rust library, the definition divided uses). A point in another rank's cells is counted by that
+//  rank; one outside the mesh is dropped, since the model gives its share to the host cell, and
+//  a cell holding a centre within d/2 of the boundary has a vertex that close, so it is never
+//  interior. For any other model the bounded field is read: -2 when it reached 1 - alphaMin
+//  (clipped, the value unknown). As accuracy/src/main.rs (interior_peak) does on its box.
+scalar interiorPeak
+(
+    const fvMesh& mesh,
+    const word& model,
+    const packing& particles,
+    const labelList& hostCells,
+    const labelList& interior,
+    const scalarField& solid,
+    const scalar alphaMin
+)
+{
+    // -1: no interior cell (no value; a NaN would trip the floating-point trap).
+    if (returnReduce(interior.size(), sumOp<label>()) == 0) return -1;
+    scalar peak = 0;
+    if (model == "centre" || model == "divided")
+    {
+        const List<vector> offsets
+        (
+            model == "divided" ? voidFractionModels::divided::satelliteOffsets() : List<vector>(1, Zero)
+        );
+        meshSearch search(mesh, polyMesh::FACE_PLANES);
+        boundBox local(mesh.points(), false);
+        local.inflate(1e-6);
+        scalarField deposit(mesh.nCells(), Zero);
+        forAll(hostCells, i)
+        {
+            const scalar d = 2*particles.radii[i];
+            const scalar share = constant::mathematical::pi/6.0*d*d*d/offsets.size();
+            if (model == "centre")
+            {
+                if (hostCells[i] >= 0) deposit[hostCells[i]] += share;
+                continue;
+            }
+            for (const vector& o : offsets)
+            {
+                const point p = particles.x(i) + particles.radii[i]*o;
+                const label c = local.contains(p) ? search.findCell(p, -1, true) : -1;
+                if (c >= 0) deposit[c] += share;
+            }
+        }
+        for (const label c : interior) peak = max(peak, deposit[c]/mesh.V()[c]);
+        return returnReduce(peak, maxOp<scalar>());
+    }
+    for (const label c : interior) peak = max(peak, solid[c]);
+    reduce(peak, maxOp<scalar>());
+    // Bounding writes alpha_f = alphaMin exactly: a clipped cell reads 1 - alphaMin up to the
+    // round-off of 1 - (1 - x).
+    return peak >= 1 - alphaMin - 1e-12 ? -2 : peak;
+}
+
+
 struct result
 {
     word name;
     word model;
     scalar maxSolid = 0;
+    scalar maxSolidInterior = 0;
+    scalar alphaMin = 0;
     scalar conservation = 0;
     scalar rmsExact = 0;
     scalar rmsFiltered = 0;
@@ -468,6 +534,20 @@ std::string fmt(scalar x)
     char buf[32];
     std::snprintf(buf, sizeof buf, (mag(x) < 1e-3 || mag(x) >= 1e4) ? "%.1e" : "%.3f", x);
     return buf;
+}
+
+
+//- A solid-fraction peak for the tables: "> 1 - alphaMin" (Markdown) or "clipped" (CSV) for a
+//  clipped one (-2), as the Rust tool writes it
+std::string peakText(const scalar peak, const scalar alphaMin, const bool markdown)
+{
+    if (peak == -2) return markdown ? "> " + fmt(1 - alphaMin) : "clipped";
+    if (markdown) return fmt(peak);
+    if (peak == -1) return "";
+    std::ostringstream os;
+    os.precision(17);
+    os << peak;
+    return os.str();
 }
 
 } // End anonymous namespace
@@ -640,6 +720,9 @@ int main(int argc, char *argv[])
         const scalar clipped = returnReduce(totals.clipped_volume, sumOp<scalar>());
 
         const scalarField solid(1 - voidfraction.primitiveField());
+        // Every model's Props holds alphaMin (required by each).
+        res.alphaMin = cfg.subDict(word(model + "Props")).get<scalar>("alphaMin");
+        res.maxSolidInterior = interiorPeak(mesh, model, particles, cells, interior, solid, res.alphaMin);
         exactSum inCells;
         forAll(solid, c) inCells.add(solid[c]*mesh.V()[c]);
         res.conservation = mag(inCells.global() + clipped - hostedVolume)/hostedVolume;
@@ -669,7 +752,8 @@ int main(int argc, char *argv[])
             solidField(mesh, "solidFraction_" + res.name, solid).write();
             solidField(mesh, "exactFiltered_" + res.name, filtered.primitiveField()).write();
         }
-        Info<< "  max alpha_p " << res.maxSolid << ", conservation " << res.conservation
+        Info<< "  max alpha_p " << res.maxSolid << " (interior "
+            << peakText(res.maxSolidInterior, res.alphaMin, true).c_str() << "), conservation " << res.conservation
             << ", " << res.bestSeconds*1e6 << " us per call" << endl;
         results.append(res);
     }
@@ -678,10 +762,10 @@ int main(int argc, char *argv[])
     std::ostringstream csv, md;
     csv << "configuration,model,cells,particles,outside,nominal,interior_cells,max_solid,"
            "conservation,rms_exact,rms_filtered,rms_nominal,rms_exact_nominal,clipped_cells,"
-           "time_us,first_call_us,ns_per_particle,ns_per_cell\n";
-    md << "| configuration | model | cells | particles | max alpha_p | conservation | RMS vs exact"
-          " | RMS vs filtered exact | RMS vs nominal | wall us/call | first call us |\n"
-          "|---|---|---|---|---|---|---|---|---|---|---|\n";
+           "time_us,first_call_us,ns_per_particle,ns_per_cell,max_solid_interior\n";
+    md << "| configuration | model | cells | particles | max alpha_p | max alpha_p interior"
+          " | conservation | RMS vs exact | RMS vs filtered exact | RMS vs nominal | wall us/call | first call us |\n"
+          "|---|---|---|---|---|---|---|---|---|---|---|---|\n";
     csv.precision(17);
     for (const result& r : results)
     {
@@ -690,11 +774,13 @@ int main(int argc, char *argv[])
             << ',' << r.rmsExact << ',' << r.rmsFiltered << ',' << r.rmsNominal << ','
             << rmsExactNominal << ',' << r.clippedCells << ',' << r.bestSeconds*1e6 << ','
             << r.firstSeconds*1e6 << ',' << r.bestSeconds*1e9/nHosted << ','
-            << r.bestSeconds*1e9/nCells << '\n';
+            << r.bestSeconds*1e9/nCells << ','
+            << peakText(r.maxSolidInterior, r.alphaMin, false) << '\n';
         char times[64];
         std::snprintf(times, sizeof times, "%.0f | %.0f", r.bestSeconds*1e6, r.firstSeconds*1e6);
         md << "| " << r.name << " | " << r.model << " | " << nCells << " | " << nHosted << " | "
-           << fmt(r.maxSolid) << " | " << fmt(r.conservation) << " | " << fmt(r.rmsExact) << " | "
+           << fmt(r.maxSolid) << " | " << peakText(r.maxSolidInterior, r.alphaMin, true) << " | "
+           << fmt(r.conservation) << " | " << fmt(r.rmsExact) << " | "
            << fmt(r.rmsFiltered) << " | " << fmt(r.rmsNominal) << " | " << times << " |\n";
     }
     Info<< nl << md.str().c_str() << endl;

@@ -37,17 +37,18 @@ namespace
         const scalar alphaMin = props.get<scalar>("alphaMin");
         return checkedSetup(props, [&] { return coupling::new_divided_voidage(alphaMin); });
     }
+}
 
-    List<vector> satelliteOffsets()
+
+Foam::List<Foam::vector> Foam::voidFractionModels::divided::satelliteOffsets()
+{
+    const rust::Vec<double> flatOffsets = coupling::divided_satellite_offsets();
+    List<vector> offsets(label(flatOffsets.size()/3));
+    forAll(offsets, k)
     {
-        const rust::Vec<double> flatOffsets = coupling::divided_satellite_offsets();
-        List<vector> offsets(label(flatOffsets.size()/3));
-        forAll(offsets, k)
-        {
-            offsets[k] = vector(flatOffsets[3*k], flatOffsets[3*k + 1], flatOffsets[3*k + 2]);
-        }
-        return offsets;
+        offsets[k] = vector(flatOffsets[3*k], flatOffsets[3*k + 1], flatOffsets[3*k + 2]);
     }
+    return offsets;
 }
 
 

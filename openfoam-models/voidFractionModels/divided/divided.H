@@ -85,6 +85,10 @@ public:
 
     divided(const dictionary& couplingDict, const fvMesh& mesh);
 
+    //- The satellite offsets in particle radii, from the Rust library (the
+    //  definition the model deposits with; also read by voidageAccuracyFoam)
+    static List<vector> satelliteOffsets();
+
     voidageTotals compute
     (
         const particleSlots& particles,
