@@ -65,6 +65,82 @@ def test_bad_coupling_keyword_is_refused(bed_copy, keyword, pattern, replacement
         assert re.search(text, out), f"{keyword}: {text!r} not in the message:\n{out[-3000:]}"
 
 
+@pytest.mark.parametrize(
+    "case,pattern,replacement,expected",
+    [
+        # A misspelt keyword would leave its default in force without a word.
+        ("misspelt top-level keyword", r"^(forceModels\s+\([^)]*\);)", r"\1\nvoidFractionRate none;",
+         [r"Unknown keyword 'voidFractionRate'", r"voidfractionRate", r"couplingInterval"]),
+        ("misspelt required keyword", r"^couplingInterval(\s+\d+;)", r"couplingIntervall\1",
+         [r"Unknown keyword 'couplingIntervall'", r"couplingInterval"]),
+        ("force listed twice", r"^forceModels\s+\(", "forceModels (ErgunWenYuDrag ",
+         [r"lists ErgunWenYuDrag twice", r"Archimedes", r"pressureGradient"]),
+        ("centreProps keyword", r"alphaMin\s+[^;]+;", "alphaMin 0.3; alphaMni 0.5;",
+         [r"Unknown keyword 'alphaMni'", r"centreProps", r"alphaMin"]),
+        ("ErgunWenYuDragProps keyword", r"switchFraction(\s+[^;]+;)", r"swichFraction\1",
+         [r"Unknown keyword 'swichFraction'", r"ErgunWenYuDragProps", r"switchFraction",
+          r"newtonDragCoefficient", r"blendWidth"]),
+        ("virtualMassProps keyword", r"^forceModels\s+\(([^)]*)\);",
+         r"forceModels (\1 virtualMass);\nvirtualMassProps { coeficient 0.7; }",
+         [r"Unknown keyword 'coeficient'", r"virtualMassProps", r"coefficient"]),
+        ("repeated class diameter", r"^(forceModels\s+\([^)]*\);)",
+         r"\1\ndiagnostics { classDiameters (0.002 0.002); particleDensity 2500;"
+         r" profileBinWidth 0.01; axisRadius 0.01; }",
+         [r"classDiameters", r"lists 0.002 twice", r"diagnostics"]),
+        ("profile times out of order", r"^(forceModels\s+\([^)]*\);)",
+         r"\1\ndiagnostics { classDiameters (0.002); particleDensity 2500;"
+         r" profileBinWidth 0.01; axisRadius 0.01; profileTimes (0.002 0.001); }",
+         [r"profileTimes", r"entry 1 \(0.001 s\) is not after 0.002 s", r"increasing order"]),
+        ("negative profile time", r"^(forceModels\s+\([^)]*\);)",
+         r"\1\ndiagnostics { classDiameters (0.002); particleDensity 2500;"
+         r" profileBinWidth 0.01; axisRadius 0.01; profileTimes (-1 0.001); }",
+         [r"profileTimes", r"entry 0 \(-1 s\) is negative"]),
+        ("diagnostics value", r"^(forceModels\s+\([^)]*\);)",
+         r"\1\ndiagnostics { classDiameters (0.002); particleDensity 2500;"
+         r" profileBinWidth 0; axisRadius 0.01; }",
+         [r"profileBinWidth", r"\b0\b", r"diagnostics"]),
+        ("demScript a folder", r'^demScript\s+"[^"]*";', 'demScript "../DEM";',
+         [r"demScript", r"is a folder, not a file"]),
+    ],
+)
+def test_refused_before_the_dem_starts(bed_copy, case, pattern, replacement, expected):
+    """Checked before LIGGGHTS starts, so the last run's DEM output (dumps, log) stays."""
+    edit(bed_copy / "CFD" / COUPLING, pattern, replacement)
+    out = refused(bed_copy)
+    assert "couplingProperties" in out, out[-3000:]
+    assert "LIGGGHTS (Version" not in out, f"{case}: refused only after LIGGGHTS started"
+    for text in expected:
+        assert re.search(text, out), f"{case}: {text!r} not in the message:\n{out[-3000:]}"
+
+
+def test_a_run_command_in_the_dem_script_is_refused(bed_copy):
+    script = bed_copy / "DEM" / "in.liggghts_run"
+    script.write_text(script.read_text() + "\nrun             100   # settle more\n")
+    out = refused(bed_copy)
+    assert "LIGGGHTS (Version" not in out, out[-3000:]
+    assert re.search(r"in\.liggghts_run.*line \d+: 'run +100", out), out[-3000:]
+    assert "remove the run command" in out, out[-3000:]
+
+
+@pytest.mark.parametrize("entry,value", [("rho", "0"), ("nu", "-0.5")])
+def test_non_positive_fluid_property_names_transport_properties(bed_copy, entry, value):
+    edit(bed_copy / "CFD" / "constant" / "transportProperties", rf"^({entry}\s.*?)[-0-9.e+]+;",
+         rf"\g<1>{value};")
+    out = refused(bed_copy)
+    assert re.search(rf"{entry} {re.escape(value)} in .*transportProperties must be > 0", out), \
+        out[-3000:]
+
+
+def test_zero_dem_time_step_is_refused_with_a_message(bed_copy):
+    # Before, the mismatch advice divided by it: a floating-point trap and no message.
+    edit(bed_copy / "DEM" / "parameters.lmp", r"^variable dt\s+equal\s+\S+", "variable dt equal 0")
+    out = refused(bed_copy)
+    assert re.search(r"DEM timestep of .*in\.liggghts_run.*is 0 s: it must be > 0", out), out[-3000:]
+    # The timestep is LIGGGHTS' to read, so this one comes after it started: the banner the
+    # checks before the DEM starts look for.
+    assert "LIGGGHTS (Version" in out
+
+
 def test_mismatched_dem_and_cfd_time_steps_are_refused(bed_copy):
     # DEM dt 1e-5 s x 7 != CFD deltaT 1e-4 s
     edit(bed_copy / "CFD" / COUPLING, r"^couplingInterval\s+\d+;", "couplingInterval 7;")

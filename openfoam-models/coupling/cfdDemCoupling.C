@@ -6,10 +6,30 @@
 #include "ops.H"
 #include "logFile.H"
 #include <algorithm>
+#include <fstream>
+#include <sstream>
 
 namespace
 {
     using Foam::label;
+
+    // The keywords of couplingProperties, and the Props dictionaries of the models that read
+    // one (those of models not selected may stay, as users switch models by name): a misspelt
+    // keyword would otherwise leave its default in force without a word.
+    const Foam::dictionary& checkedCouplingKeywords(const Foam::dictionary& dict)
+    {
+        Foam::checkKeywords
+        (
+            dict,
+            {
+                "couplingInterval", "demScript", "voidFractionModel", "interpolationModel",
+                "forceModels", "particleDrag", "voidfractionRate", "diagnostics",
+                "centreProps", "dividedProps", "diffusionProps", "ErgunWenYuDragProps",
+                "virtualMassProps"
+            }
+        );
+        return dict;
+    }
 
     Foam::label readInterval(const Foam::dictionary& dict)
     {
@@ -32,7 +52,9 @@ namespace
     Foam::label contactForceSampleInterval
     (
         const Foam::dictionary& couplingDict,
-        const Foam::label couplingInterval
+        const Foam::label couplingInterval,
+        const Foam::fvMesh& mesh,
+        const Foam::scalar fluidDensity
     )
     {
         using namespace Foam;
@@ -41,7 +63,8 @@ namespace
             return 0;
         }
         const dictionary& diagnostics = couplingDict.subDict("diagnostics");
-        checkKeywords(diagnostics, couplingDiagnostics::keywords());
+        // Every value checked here, before LIGGGHTS starts and writes over the last run's output.
+        couplingDiagnostics::check(mesh, diagnostics, fluidDensity);
         const bool sampled = diagnostics.getOrDefault<Switch>("demStepContactForce", true);
         const label every = diagnostics.getOrDefault<label>("contactForceSampleInterval", 1);
         // The fix averages whole windows of couplingInterval DEM steps, each closing at a
@@ -80,6 +103,40 @@ namespace
     {
         Foam::fileName script(dict.get<Foam::fileName>("demScript"));
         script.expand();
+        return script;
+    }
+
+    // The DEM script, checked before LIGGGHTS starts: it must be a file, and must not advance
+    // the DEM itself (the solver runs couplingInterval DEM steps per CFD step; a run command
+    // in the script would start the DEM ahead of the fluid). "run 0" sets the system up
+    // without a step and may stay. Included files are not read.
+    Foam::fileName checkedScript(const Foam::dictionary& dict)
+    {
+        using namespace Foam;
+        const fileName script(readScript(dict));
+        if (!isFile(script))
+        {
+            FatalIOErrorInFunction(dict)
+                << "demScript " << script << " in " << dict.name() << " (relative to "
+                << cwd() << ") " << (isDir(script) ? "is a folder, not" : "is not") << " a file:"
+                << " give the LIGGGHTS input script of the coupled run" << exit(FatalIOError);
+        }
+        std::ifstream is(script);
+        std::string line;
+        for (label lineNo = 1; std::getline(is, line); ++lineNo)
+        {
+            std::istringstream words(line.substr(0, line.find('#')));
+            std::string command, steps;
+            if (words >> command && command == "run" && !(words >> steps && steps == "0"))
+            {
+                FatalIOErrorInFunction(dict)
+                    << "demScript " << script << " (in " << dict.name() << ") line " << lineNo
+                    << ": '" << line.c_str() << "'. The solver advances the DEM itself,"
+                    << " couplingInterval DEM steps per CFD step; remove the run command"
+                    << " (settle the bed in the initialisation script instead; run 0 may stay)"
+                    << exit(FatalIOError);
+            }
+        }
         return script;
     }
 
@@ -189,7 +246,7 @@ Foam::cfdDemCoupling::cfdDemCoupling
             IOobject::NO_WRITE
         )
     ),
-    couplingInterval_(readInterval(dict_)),
+    couplingInterval_(readInterval(checkedCouplingKeywords(dict_))),
     rateForm_(rateForm(readRateForm(dict_))),
     voidage_(voidFractionModel::New(dict_, mesh)),
     interpolation_(interpolationModel::New(dict_, mesh)),
@@ -202,12 +259,12 @@ Foam::cfdDemCoupling::cfdDemCoupling
     particleDrag_(readParticleDrag(dict_)),
     dem_
     (
-        readScript(dict_),
+        checkedScript(dict_),
         demVariables
         (
             mesh.time(),
             implicitDrag(),
-            contactForceSampleInterval(dict_, couplingInterval_)
+            contactForceSampleInterval(dict_, couplingInterval_, mesh, rho.value())
         ),
         implicitDrag(),
         couplingInterval_
@@ -220,6 +277,14 @@ Foam::cfdDemCoupling::cfdDemCoupling
     localBounds_.inflate(1e-6);
     const scalar cfdStep = mesh.time().deltaTValue();
     const scalar demStep = dem_.demTimeStep();
+    // Tested first: the advice below divides by it (floating-point trap).
+    if (!(demStep > 0))
+    {
+        FatalIOErrorInFunction(dict_)
+            << "The DEM timestep of " << readScript(dict_) << " (demScript in " << dict_.name()
+            << ") is " << demStep << " s: it must be > 0 (LIGGGHTS' timestep command)"
+            << exit(FatalIOError);
+    }
     if (mag(couplingInterval_*demStep - cfdStep) > 1e-9*cfdStep)
     {
         FatalIOErrorInFunction(dict_)

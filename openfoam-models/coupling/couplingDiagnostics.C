@@ -20,6 +20,27 @@ namespace
     {
         using namespace Foam;
         const scalarList diameters(dict.get<scalarList>("classDiameters"));
+        // Each particle goes to the class of nearest diameter: a repeated diameter's second
+        // class would stay empty.
+        forAll(diameters, i)
+        {
+            for (label j = 0; j < i; ++j)
+            {
+                if (diameters[j] == diameters[i])
+                {
+                    FatalIOErrorInFunction(dict)
+                        << "classDiameters " << diameters << " in " << dict.name() << " lists "
+                        << diameters[i] << " twice: give each size class once (m)"
+                        << exit(FatalIOError);
+                }
+            }
+        }
+        if (diameters.empty())
+        {
+            FatalIOErrorInFunction(dict)
+                << "classDiameters in " << dict.name() << " is empty: give the diameter (m)"
+                << " of each size class, e.g. (0.002 0.004)" << exit(FatalIOError);
+        }
         const scalar particleDensity = dict.get<scalar>("particleDensity");
         const scalar binWidth = dict.get<scalar>("profileBinWidth");
         const scalar axisRadius = dict.get<scalar>("axisRadius");
@@ -38,6 +59,26 @@ namespace
                 {axisPoint.x(), axisPoint.y(), axisPoint.z()}, start, end, binWidth, axisRadius
             );
         });
+    }
+
+    // The times at which axial profiles are written, increasing and not negative.
+    Foam::scalarList readProfileTimes(const Foam::dictionary& dict)
+    {
+        using namespace Foam;
+        const scalarList times(dict.getOrDefault<scalarList>("profileTimes", scalarList()));
+        forAll(times, i)
+        {
+            const bool negative = !(times[i] >= 0);
+            if (negative || (i > 0 && !(times[i] > times[i - 1])))
+            {
+                FatalIOErrorInFunction(dict)
+                    << "profileTimes " << times << " in " << dict.name() << ": entry " << i
+                    << " (" << times[i] << " s) is "
+                    << (negative ? "negative" : "not after " + Foam::name(times[i - 1]) + " s").c_str()
+                    << ". Valid: times >= 0 s in increasing order" << exit(FatalIOError);
+            }
+        }
+        return times;
     }
 
     template<class Op>
@@ -82,7 +123,7 @@ Foam::couplingDiagnostics::couplingDiagnostics
     dict_(dict),
     demContactForce_(demContactForce),
     diagnostics_(makeDiagnostics(mesh, dict, fluidDensity)),
-    profileTimes_(dict.getOrDefault<scalarList>("profileTimes", scalarList())),
+    profileTimes_(readProfileTimes(dict)),
     classSums_(nClassValues*diagnostics_->n_classes(), Zero),
     profileSums_(diagnostics_->n_bins()*(4 + diagnostics_->n_classes()), Zero),
     startTimeName_(mesh.time().timeName())
@@ -92,6 +133,19 @@ Foam::couplingDiagnostics::couplingDiagnostics
     {
         ++nextProfile_;
     }
+}
+
+
+void Foam::couplingDiagnostics::check
+(
+    const fvMesh& mesh,
+    const dictionary& dict,
+    scalar fluidDensity
+)
+{
+    checkKeywords(dict, keywords());
+    (void)makeDiagnostics(mesh, dict, fluidDensity);
+    (void)readProfileTimes(dict);
 }
 
 

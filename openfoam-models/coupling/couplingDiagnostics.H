@@ -91,6 +91,10 @@ public:
         bool demContactForce
     );
 
+    //- Check every keyword and value of dict (FatalIOError naming them), as
+    //  the constructor reads them; called before LIGGGHTS starts
+    static void check(const fvMesh& mesh, const dictionary& dict, scalar fluidDensity);
+
     //- One coupling step: the forces just computed (3 per slot, N), the
     //  DEM's mean |contact force| over the step (1 per slot, N; empty when
     //  not exported); log false for the start state (it only primes the

@@ -20,7 +20,9 @@ Foam::forceModels::ErgunWenYuDrag::ErgunWenYuDrag
     coupling::ForceSet& forces
 )
 {
-    const dictionary& props = couplingDict.subDict("ErgunWenYuDragProps");
+    // Every keyword has a default, so the dictionary may be left out.
+    const dictionary props(couplingDict.subOrEmptyDict("ErgunWenYuDragProps"));
+    checkKeywords(props, {"switchFraction", "newtonDragCoefficient", "blendWidth"});
     const scalar switchFraction = props.getOrDefault<scalar>("switchFraction", 0.8);
     const scalar newtonCd = props.getOrDefault<scalar>("newtonDragCoefficient", 0.44);
     const scalar blendWidth = props.getOrDefault<scalar>("blendWidth", 0);

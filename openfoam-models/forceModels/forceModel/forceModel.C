@@ -39,6 +39,17 @@ Foam::PtrList<Foam::forceModel> Foam::forceModel::NewList
             << "forceModels in " << couplingDict.name() << " is empty: list at least one of "
             << dictionaryConstructorTablePtr_->sortedToc() << exit(FatalIOError);
     }
+    forAll(names, i)
+    {
+        if (names.find(names[i]) != i)
+        {
+            FatalIOErrorInFunction(couplingDict)
+                << "forceModels " << names << " in " << couplingDict.name() << " lists "
+                << names[i] << " twice: each entry adds its force once more. List each of "
+                << dictionaryConstructorTablePtr_->sortedToc() << " at most once"
+                << exit(FatalIOError);
+        }
+    }
     PtrList<forceModel> models(names.size());
     forAll(names, i)
     {

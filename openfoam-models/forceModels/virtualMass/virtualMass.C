@@ -20,7 +20,9 @@ Foam::forceModels::virtualMass::virtualMass
     coupling::ForceSet& forces
 )
 {
-    const dictionary& props = couplingDict.subDict("virtualMassProps");
+    // Its one keyword has a default, so the dictionary may be left out.
+    const dictionary props(couplingDict.subOrEmptyDict("virtualMassProps"));
+    checkKeywords(props, {"coefficient"});
     const scalar coefficient = props.getOrDefault<scalar>("coefficient", 0.5);
     checkedSetup(props, [&] { forces.add_virtual_mass(coefficient); });
 }

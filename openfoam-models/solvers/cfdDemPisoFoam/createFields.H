@@ -12,6 +12,16 @@ IOdictionary transportProperties
 );
 const dimensionedScalar nu("nu", dimViscosity, transportProperties);
 const dimensionedScalar rho("rho", dimDensity, transportProperties);
+// Checked here, so that the error names this file (the coupling would report couplingProperties).
+for (const dimensionedScalar* property : {&nu, &rho})
+{
+    if (!(property->value() > 0))
+    {
+        FatalIOErrorInFunction(transportProperties)
+            << property->name() << " " << property->value() << " in "
+            << transportProperties.name() << " must be > 0" << exit(FatalIOError);
+    }
+}
 
 Info<< "Reading field p (kinematic, hydrostatic part removed)\n" << endl;
 volScalarField p

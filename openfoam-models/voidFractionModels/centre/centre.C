@@ -16,6 +16,7 @@ namespace
 {
     rust::Box<coupling::Voidage> makeCentre(const Foam::dictionary& props)
     {
+        Foam::checkKeywords(props, {"alphaMin"});
         const Foam::scalar alphaMin = props.get<Foam::scalar>("alphaMin");
         return Foam::checkedSetup(props, [&] { return coupling::new_centre_voidage(alphaMin); });
     }

@@ -117,7 +117,13 @@ Foam::label Foam::voidFractionModels::divided::locatePoint
 ) const
 {
     const label start = cached >= 0 ? cached : host;
-    return start >= 0 ? walk(p, start) : mesh_.findCell(p, polyMesh::CELL_TETS);
+    if (start >= 0) return walk(p, start);
+    // A particle hosted on another rank, or a point not found here last step: the octree is
+    // asked only for a point inside this rank's box (no cell of the rank lies outside it), so
+    // the same cells. Before, every such point went to the octree at every step: on the
+    // OpenFOAM-mesh report's 2-rank pipe (tools/voidage_accuracy_openfoam.py) a call took
+    // 2764 us against 865 us serial; now 478-497 us.
+    return bounds_.contains(p) ? mesh_.findCell(p, polyMesh::CELL_TETS) : -1;
 }
 
 

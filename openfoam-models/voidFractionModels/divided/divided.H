@@ -76,7 +76,7 @@ class divided
     label walk(const point& p, label celli) const;
 
     //- Cell of p: walk from last step's cell (or the host cell), or the
-    //  cell-tet octree when there is neither
+    //  cell-tet octree when there is neither and p is in this rank's box
     label locatePoint(const point& p, label cached, label host) const;
 
 public:
