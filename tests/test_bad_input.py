@@ -131,6 +131,27 @@ def test_non_positive_fluid_property_names_transport_properties(bed_copy, entry,
         out[-3000:]
 
 
+def test_an_error_of_liggghts_itself_reaches_the_log(bed_copy):
+    """LIGGGHTS ends a run it refuses with MPI_Abort; its message used to stay in the stdout
+    buffer, so a piped log showed only Open MPI's abort notice."""
+    edit(bed_copy / "DEM" / "in.liggghts_run", r"bed\.restart", "nothing.restart")
+    cfd = bed_copy / "CFD"
+    before = sorted(p.name for p in cfd.iterdir())
+    code, out = run([str(SOLVER)], cwd=cfd, check=False, timeout=300)
+    assert code != 0, out[-3000:]
+    assert re.search(r"ERROR.*Cannot open restart file .*nothing\.restart", out), out[-3000:]
+    new = [p.name for p in cfd.iterdir() if p.name not in before]
+    assert not [n for n in new if re.fullmatch(r"[0-9.e+-]+", n)], f"time folders written: {new}"
+
+
+def test_a_negative_particle_density_is_refused(bed_copy):
+    # LIGGGHTS itself runs with it; the case check reads the DEM script's variable.
+    edit(bed_copy / "DEM" / "parameters.lmp", r"^variable rhop\s+equal\s+\S+", "variable rhop equal -2000")
+    out = refused(bed_copy)
+    assert re.search(r"particle density of the DEM script .* is -2000 kg/m3: it must be > 0", out), \
+        out[-3000:]
+
+
 def test_zero_dem_time_step_is_refused_with_a_message(bed_copy):
     # Before, the mismatch advice divided by it: a floating-point trap and no message.
     edit(bed_copy / "DEM" / "parameters.lmp", r"^variable dt\s+equal\s+\S+", "variable dt equal 0")
@@ -203,6 +224,16 @@ def test_voidfraction_must_be_fixed_where_fluid_enters(bed_copy):
     edit(field, r"(inlet\s*\{\s*type\s+)fixedValue;", r"\1zeroGradient;")
     out = refused(bed_copy)
     assert re.search(r"Fluid enters through patch inlet but voidfraction there is zeroGradient", out), out[-3000:]
+    assert "LIGGGHTS (Version" not in out, "refused only after LIGGGHTS started"
+
+
+def test_voidfraction_boundary_values_are_checked_before_the_dem_starts(bed_copy):
+    field = bed_copy / "CFD" / "0" / "voidfraction"
+    edit(field, r"(inlet\s*\{\s*type\s+fixedValue;\s*value\s+)uniform 1;", r"\1uniform 1.5;")
+    out = refused(bed_copy)
+    assert re.search(r"voidfraction on patch inlet has values in \[1.5, 1.5\]: a fluid fraction must"
+                     r" lie in \(0, 1\]", out), out[-3000:]
+    assert "LIGGGHTS (Version" not in out, "refused only after LIGGGHTS started"
 
 
 def test_all_particles_outside_the_mesh_is_refused(bed_copy):

@@ -25,33 +25,6 @@ namespace
         scalar cellSizeSum = 0;
     };
 
-    void checkVoidfractionBoundaries(const volScalarField& alpha, const volVectorField& U)
-    {
-        forAll(alpha.boundaryField(), patchi)
-        {
-            const fvPatchScalarField& pf = alpha.boundaryField()[patchi];
-            const word& name = pf.patch().name();
-            if (pf.size() && (gMin(pf) <= 0 || gMax(pf) > 1 + SMALL))
-            {
-                FatalErrorInFunction
-                    << "voidfraction on patch " << name << " has values in [" << gMin(pf) << ", "
-                    << gMax(pf) << "]: a fluid fraction must lie in (0, 1]. Set it in 0/voidfraction."
-                    << exit(FatalError);
-            }
-            const fvPatchVectorField& up = U.boundaryField()[patchi];
-            // A prescribed velocity on a non-wall patch is an inlet (its value may still be
-            // zero at the start of a ramp).
-            const bool inflow = up.fixesValue() && !isA<wallFvPatch>(up.patch());
-            if (inflow && !pf.fixesValue())
-            {
-                FatalErrorInFunction
-                    << "Fluid enters through patch " << name << " but voidfraction there is "
-                    << pf.type() << ": make it fixedValue (1 for particle-free inflow) in "
-                    << "0/voidfraction, or the inflow's fluid fraction is undefined."
-                    << exit(FatalError);
-            }
-        }
-    }
 }
 
 
@@ -65,8 +38,6 @@ void Foam::checkCase
     const dimensionedScalar& nu
 )
 {
-    checkVoidfractionBoundaries(voidfraction, U);
-
     const scalarField cellSize(cbrt(mesh.V().field()));
     const label nCells = returnReduce(mesh.nCells(), sumOp<label>());
     Info<< nl << "Case check" << nl
@@ -98,6 +69,14 @@ void Foam::checkCase
     const bool haveMaterial =
         coupling.dem().variable("youngs", youngs) && coupling.dem().variable("poisson", poisson)
      && (coupling.dem().variable("rhop", density) || coupling.dem().variable("rho_p", density));
+    // LIGGGHTS takes a negative density without a word (the particles' mass then points up).
+    if (haveMaterial && !(density > 0))
+    {
+        FatalIOErrorInFunction(coupling.dict())
+            << "The particle density of the DEM script (variable rhop or rho_p, read by demScript"
+            << " of " << coupling.dict().name() << ") is " << density << " kg/m3: it must be > 0"
+            << exit(FatalIOError);
+    }
 
     label total = 0, located = 0;
     Info<< "    particles: " << (classes.empty() ? "none yet" : "") << nl;
@@ -198,4 +177,36 @@ void Foam::checkCase
     // Fields (about 40 doubles per cell with the solver's matrices) and the particle arrays.
     const scalar megabytes = (40.0*8*nCells + 120.0*8*max(total, 1))/1048576;
     Info<< "    memory estimate: " << megabytes << " MB per run (plus the DEM's own)" << nl << endl;
+}
+
+
+void Foam::checkVoidfractionBoundaries(const volScalarField& alpha, const volVectorField& U)
+{
+    forAll(alpha.boundaryField(), patchi)
+    {
+        const fvPatchScalarField& pf = alpha.boundaryField()[patchi];
+        const word& name = pf.patch().name();
+        // Reduced on every rank, also where this rank holds none of the patch's faces (gMin of
+        // an empty field is +GREAT there): a reduction skipped on one rank would hang the others.
+        const scalar lowest = gMin(pf), highest = gMax(pf);
+        if (lowest <= 0 || highest > 1 + SMALL)
+        {
+            FatalErrorInFunction
+                << "voidfraction on patch " << name << " has values in [" << lowest << ", "
+                << highest << "]: a fluid fraction must lie in (0, 1]. Set it in 0/voidfraction."
+                << exit(FatalError);
+        }
+        const fvPatchVectorField& up = U.boundaryField()[patchi];
+        // A prescribed velocity on a non-wall patch is an inlet (its value may still be
+        // zero at the start of a ramp).
+        const bool inflow = up.fixesValue() && !isA<wallFvPatch>(up.patch());
+        if (inflow && !pf.fixesValue())
+        {
+            FatalErrorInFunction
+                << "Fluid enters through patch " << name << " but voidfraction there is "
+                << pf.type() << ": make it fixedValue (1 for particle-free inflow) in "
+                << "0/voidfraction, or the inflow's fluid fraction is undefined."
+                << exit(FatalError);
+        }
+    }
 }

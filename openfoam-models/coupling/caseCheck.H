@@ -27,6 +27,10 @@ SourceFiles
 namespace Foam
 {
 
+//- The voidfraction boundary values in (0, 1], and fixedValue where fluid
+//  enters (FatalError naming the patch); before LIGGGHTS starts
+void checkVoidfractionBoundaries(const volScalarField& alpha, const volVectorField& U);
+
 //- Print the case check; FatalError on contradictions
 void checkCase
 (

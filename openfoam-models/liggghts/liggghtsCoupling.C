@@ -11,6 +11,7 @@
 
 #include <algorithm>
 #include <cstdint>
+#include <cstdio>
 #include <cstdlib>
 #include <string>
 #include <vector>
@@ -202,6 +203,13 @@ Foam::liggghtsCoupling::liggghtsCoupling
         impl_->startedMpi = true;
     }
     MPI_Comm_dup(MPI_COMM_WORLD, &impl_->comm);
+
+    // LIGGGHTS ends a run it refuses (a missing restart file, a bad input line) with
+    // MPI_Abort, which drops what stdout still buffers: its error message, even its banner,
+    // never reached a piped log. Line-buffered, each of its lines is out before the abort
+    // (glibc flushes what OpenFOAM has written so far when the buffering changes).
+    std::fflush(stdout);
+    std::setvbuf(stdout, nullptr, _IOLBF, BUFSIZ);
 
     // "-screen none" crashes 3.8.0 (insert/pack writes to the screen): keep it on stdout but
     // quiet the echo; the log goes to log.liggghts.

@@ -46,6 +46,8 @@ int main(int argc, char *argv[])
     #include "createPisoControl.H"
     #include "createFields.H"
 
+    // Before LIGGGHTS starts, so that a refused case keeps the last run's DEM output.
+    checkVoidfractionBoundaries(voidfraction, U);
     cfdDemCoupling coupling(mesh, rho, nu);
     // Forces of the start state, so that the first DEM steps feel the fluid (and a continued run
     // starts from the same forces as the uninterrupted one).
