@@ -101,6 +101,15 @@ def test_bad_coupling_keyword_is_refused(bed_copy, keyword, pattern, replacement
          [r"profileBinWidth", r"\b0\b", r"diagnostics"]),
         ("demScript a folder", r'^demScript\s+"[^"]*";', 'demScript "../DEM";',
          [r"demScript", r"is a folder, not a file"]),
+        # A missing required keyword: OpenFOAM's own message says only "not found".
+        ("voidFractionModel missing", r"^voidFractionModel\s+\w+;", "",
+         [r"Keyword voidFractionModel is missing", r"centre", r"divided", r"diffusion"]),
+        ("interpolationModel missing", r"^interpolationModel\s+\w+;", "",
+         [r"Keyword interpolationModel is missing", r"cellValue", r"sizeWeighted"]),
+        ("forceModels missing", r"^forceModels\s+\([^)]*\);", "",
+         [r"forceModels .* is missing or empty", r"ErgunWenYuDrag"]),
+        ("centreProps missing", r"^centreProps\s*\{[^}]*\}", "",
+         [r'Keyword alphaMin is missing from .*centreProps"?: give it a value in \(0, 1\)']),
     ],
 )
 def test_refused_before_the_dem_starts(bed_copy, case, pattern, replacement, expected):
@@ -111,6 +120,13 @@ def test_refused_before_the_dem_starts(bed_copy, case, pattern, replacement, exp
     assert "LIGGGHTS (Version" not in out, f"{case}: refused only after LIGGGHTS started"
     for text in expected:
         assert re.search(text, out), f"{case}: {text!r} not in the message:\n{out[-3000:]}"
+
+
+def test_props_whose_keys_all_have_defaults_may_be_left_out(bed_copy):
+    edit(bed_copy / "CFD" / COUPLING, r"^ErgunWenYuDragProps\s*\{[^}]*\}", "")
+    edit(bed_copy / "CFD" / COUPLING, r"^forceModels\s+\(([^)]*)\);", r"forceModels (\1 virtualMass);")
+    code, out = run([str(SOLVER), "-checkCase"], cwd=bed_copy / "CFD", check=False, timeout=300)
+    assert code == 0 and "Case check done" in out, out[-3000:]
 
 
 def test_a_run_command_in_the_dem_script_is_refused(bed_copy):

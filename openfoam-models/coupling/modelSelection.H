@@ -32,6 +32,37 @@ inline void unknownModel
         << exit(FatalIOError);
 }
 
+//- The model name under keyword in dict; if it is missing, an error that lists
+//  the valid names (OpenFOAM's own says only that the entry is not found)
+inline word requiredModelName
+(
+    const dictionary& dict,
+    const word& keyword,
+    const wordList& valid
+)
+{
+    if (!dict.found(keyword))
+    {
+        FatalIOErrorInFunction(dict)
+            << "Keyword " << keyword << " is missing from " << dict.name() << nl
+            << "Valid " << keyword << " types are: " << valid << exit(FatalIOError);
+    }
+    return dict.get<word>(keyword);
+}
+
+//- A required scalar keyword; if it is missing, an error that gives its
+//  valid range
+inline scalar requiredScalar(const dictionary& dict, const word& keyword, const char* range)
+{
+    if (!dict.found(keyword))
+    {
+        FatalIOErrorInFunction(dict)
+            << "Keyword " << keyword << " is missing from " << dict.name()
+            << ": give it a value in " << range << exit(FatalIOError);
+    }
+    return dict.get<scalar>(keyword);
+}
+
 //- Refuse any keyword of dict that is not in valid, naming the dictionary
 inline void checkKeywords(const dictionary& dict, const wordList& valid)
 {

@@ -32,11 +32,14 @@ Foam::PtrList<Foam::forceModel> Foam::forceModel::NewList
     coupling::ForceSet& forces
 )
 {
-    const wordList names(couplingDict.get<wordList>("forceModels"));
+    const wordList names
+    (
+        couplingDict.found("forceModels") ? couplingDict.get<wordList>("forceModels") : wordList()
+    );
     if (names.empty())
     {
         FatalIOErrorInFunction(couplingDict)
-            << "forceModels in " << couplingDict.name() << " is empty: list at least one of "
+            << "forceModels in " << couplingDict.name() << " is missing or empty: list at least one of "
             << dictionaryConstructorTablePtr_->sortedToc() << exit(FatalIOError);
     }
     forAll(names, i)

@@ -20,7 +20,10 @@ Foam::autoPtr<Foam::interpolationModel> Foam::interpolationModel::New
     const fvMesh& mesh
 )
 {
-    const word modelType(couplingDict.get<word>("interpolationModel"));
+    const word modelType
+    (
+        requiredModelName(couplingDict, "interpolationModel", dictionaryConstructorTablePtr_->sortedToc())
+    );
     Info<< "Selecting interpolationModel " << modelType << endl;
 
     auto cstrIter = dictionaryConstructorTablePtr_->cfind(modelType);

@@ -17,7 +17,7 @@ namespace
     rust::Box<coupling::Voidage> makeCentre(const Foam::dictionary& props)
     {
         Foam::checkKeywords(props, {"alphaMin"});
-        const Foam::scalar alphaMin = props.get<Foam::scalar>("alphaMin");
+        const Foam::scalar alphaMin = Foam::requiredScalar(props, "alphaMin", "(0, 1)");
         return Foam::checkedSetup(props, [&] { return coupling::new_centre_voidage(alphaMin); });
     }
 }
@@ -30,7 +30,7 @@ Foam::voidFractionModels::centre::centre
 )
 :
     voidFractionModel(mesh),
-    model_(makeCentre(couplingDict.subDict("centreProps")))
+    model_(makeCentre(couplingDict.subOrEmptyDict("centreProps")))
 {}
 
 

@@ -46,7 +46,7 @@ namespace
             props,
             {"alphaMin", "bandwidth", "sizeRatioThreshold", "diffusionSteps", "form", "smoothExchange"}
         );
-        const scalar alphaMin = props.get<scalar>("alphaMin");
+        const scalar alphaMin = requiredScalar(props, "alphaMin", "(0, 1)");
         const scalar bandwidth = props.getOrDefault<scalar>("bandwidth", defaultBandwidth);
         const scalar threshold = props.getOrDefault<scalar>("sizeRatioThreshold", 0.2);
         const label steps = props.getOrDefault<label>("diffusionSteps", 1);
@@ -215,8 +215,8 @@ Foam::voidFractionModels::diffusion::diffusion
 :
     voidFractionModel(mesh),
     halo_(mesh),
-    model_(makeDiffusion(couplingDict.subDict("diffusionProps"), mesh, halo_.patches())),
-    smoothExchange_(couplingDict.subDict("diffusionProps").getOrDefault<bool>("smoothExchange", true)),
+    model_(makeDiffusion(couplingDict.subOrEmptyDict("diffusionProps"), mesh, halo_.patches())),
+    smoothExchange_(couplingDict.subOrEmptyDict("diffusionProps").getOrDefault<bool>("smoothExchange", true)),
     loggedSubsteps_(-1)
 {
     Info<< "diffusion voidage: whole-mesh sweeps " << std::string(model_->diffusion_sweeps()).c_str()

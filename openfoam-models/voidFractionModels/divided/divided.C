@@ -34,7 +34,7 @@ namespace
                     << "Valid keywords are: (alphaMin)" << exit(FatalIOError);
             }
         }
-        const scalar alphaMin = props.get<scalar>("alphaMin");
+        const scalar alphaMin = requiredScalar(props, "alphaMin", "(0, 1)");
         return checkedSetup(props, [&] { return coupling::new_divided_voidage(alphaMin); });
     }
 }
@@ -59,7 +59,7 @@ Foam::voidFractionModels::divided::divided
 )
 :
     voidFractionModel(mesh),
-    model_(makeDivided(couplingDict.subDict("dividedProps"))),
+    model_(makeDivided(couplingDict.subOrEmptyDict("dividedProps"))),
     offsets_(satelliteOffsets()),
     // This rank's own box (mesh.bounds() is the global one in parallel): only particles
     // overlapping it can have satellite points here.

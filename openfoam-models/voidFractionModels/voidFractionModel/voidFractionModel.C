@@ -20,7 +20,10 @@ Foam::autoPtr<Foam::voidFractionModel> Foam::voidFractionModel::New
     const fvMesh& mesh
 )
 {
-    const word modelType(couplingDict.get<word>("voidFractionModel"));
+    const word modelType
+    (
+        requiredModelName(couplingDict, "voidFractionModel", dictionaryConstructorTablePtr_->sortedToc())
+    );
     Info<< "Selecting voidFractionModel " << modelType << endl;
 
     auto cstrIter = dictionaryConstructorTablePtr_->cfind(modelType);
