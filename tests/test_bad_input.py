@@ -171,7 +171,13 @@ def test_a_negative_particle_density_is_refused(bed_copy):
 def test_zero_dem_time_step_is_refused_with_a_message(bed_copy):
     # Before, the mismatch advice divided by it: a floating-point trap and no message.
     edit(bed_copy / "DEM" / "parameters.lmp", r"^variable dt\s+equal\s+\S+", "variable dt equal 0")
+    # An earlier run's DEM log is kept: LIGGGHTS writes to the next free name.
+    earlier = bed_copy / "CFD" / "log.liggghts"
+    earlier.write_text("the earlier run's DEM log\n")
     out = refused(bed_copy)
+    assert earlier.read_text() == "the earlier run's DEM log\n"
+    assert "LIGGGHTS log: log.liggghts_1" in out, out[-3000:]
+    assert "LIGGGHTS (Version" in (bed_copy / "CFD" / "log.liggghts_1").read_text()
     assert re.search(r"DEM timestep of .*in\.liggghts_run.*is 0 s: it must be > 0", out), out[-3000:]
     # The timestep is LIGGGHTS' to read, so this one comes after it started: the banner the
     # checks before the DEM starts look for.

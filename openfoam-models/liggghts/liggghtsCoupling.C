@@ -211,12 +211,28 @@ Foam::liggghtsCoupling::liggghtsCoupling
     std::fflush(stdout);
     std::setvbuf(stdout, nullptr, _IOLBF, BUFSIZ);
 
+    // The log goes to log.liggghts, or, when an earlier run (the part before a continued run,
+    // a refused one) left one, to log.liggghts_1, _2, ...: LIGGGHTS truncates the file it is
+    // given, so the earlier DEM log would be lost. Rank 0 writes it; every rank looks before any
+    // rank opens LIGGGHTS (the barrier), so all choose the same name.
+    std::string logName("log.liggghts");
+    for (label n = 1; Foam::isFile(logName); ++n)
+    {
+        logName = "log.liggghts_" + std::to_string(n);
+    }
+    MPI_Barrier(impl_->comm);
+    if (logName != "log.liggghts")
+    {
+        Info<< "LIGGGHTS log: " << logName.c_str() << " (log.liggghts and the others are"
+            << " kept from earlier runs)" << endl;
+    }
+
     // "-screen none" crashes 3.8.0 (insert/pack writes to the screen): keep it on stdout but
-    // quiet the echo; the log goes to log.liggghts.
+    // quiet the echo.
     // couplingInterval sets the averaging window of the contactForceDem fix.
     std::vector<std::string> args
     {
-        "liggghts", "-log", "log.liggghts", "-echo", "none",
+        "liggghts", "-log", logName, "-echo", "none",
         "-var", "couplingInterval", std::to_string(couplingInterval)
     };
     for (const Pair<string>& v : variables)
