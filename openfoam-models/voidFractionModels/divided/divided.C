@@ -101,8 +101,15 @@ Foam::label Foam::voidFractionModels::divided::walk(const point& p, label celli)
             }
         }
         if (exitFace < 0) return celli;
-        // Leaving through a boundary (wall, inlet or processor) face: not in this mesh.
-        if (exitFace >= nInternal) return -1;
+        // Leaving through a wall, inlet or outlet face: not in the mesh. Through a processor
+        // face the point may be on the other rank, or back in this one further on: a rank's
+        // part of a decomposed mesh need not be convex (decomposePar's scotch or manual
+        // methods), and a point left there, found by no rank, put its share in the host cell.
+        if (exitFace >= nInternal)
+        {
+            return mesh_.boundaryMesh()[mesh_.boundaryMesh().whichPatch(exitFace)].coupled()
+                ? leftThroughProcessorFace : -1;
+        }
         celli = (own[exitFace] == celli ? nei[exitFace] : own[exitFace]);
     }
     return mesh_.findCell(p, polyMesh::CELL_TETS);
@@ -117,12 +124,14 @@ Foam::label Foam::voidFractionModels::divided::locatePoint
 ) const
 {
     const label start = cached >= 0 ? cached : host;
-    if (start >= 0) return walk(p, start);
-    // A particle hosted on another rank, or a point not found here last step: the octree is
-    // asked only for a point inside this rank's box (no cell of the rank lies outside it), so
-    // the same cells. Before, every such point went to the octree at every step: on the
-    // OpenFOAM-mesh report's 2-rank pipe (tools/voidage_accuracy_openfoam.py) a call took
-    // 2764 us against 865 us serial; now 478-497 us.
+    const label walked = start >= 0 ? walk(p, start) : leftThroughProcessorFace;
+    if (walked != leftThroughProcessorFace) return walked;
+    // A particle hosted on another rank, a point not found here last step, or a walk that
+    // reached a processor face: the octree is asked only for a point inside this rank's box
+    // (no cell of the rank lies outside it), so the same cells. Before, every point of a
+    // particle hosted elsewhere went to the octree at every step: on the OpenFOAM-mesh
+    // report's 2-rank pipe (tools/voidage_accuracy_openfoam.py) a call took 2764 us against
+    // 865 us serial; now about 500 us.
     return bounds_.contains(p) ? mesh_.findCell(p, polyMesh::CELL_TETS) : -1;
 }
 

@@ -15,9 +15,11 @@ Description
     cell of the point (or the particle's host cell) across the face whose
     plane the point lies beyond, until the point is inside all face planes
     (exact for convex cells), or the octree (findCell CELL_TETS) when there
-    is no start cell. A walk that leaves through a boundary face means the
-    point is not in this mesh (for a non-convex mesh portion this can miss
-    a cell; the share then goes to the host cell). A point that lies in no
+    is no start cell. A walk that leaves through a wall, inlet or outlet
+    face means the point is not in the mesh (for a non-convex mesh portion
+    this can miss a cell; the share then goes to the host cell); one that
+    reaches a processor face asks the octree (a rank's part of the mesh
+    need not be convex), if the point lies in the rank's bounding box. A point that lies in no
     cell (a particle overlapping a wall) gives its share to the host cell:
     the volume is conserved. On a decomposed mesh every rank deposits the
     shares of all particles whose points lie in its cells (particles near
@@ -71,8 +73,12 @@ class divided
     //- Most cells a point walk may cross before falling back to the octree
     static constexpr label maxWalk = 64;
 
+    //- What walk returns when it reaches a processor face
+    static constexpr label leftThroughProcessorFace = -2;
+
     //- Walk from celli towards p across the faces p lies beyond; -1 when
-    //  the walk leaves the mesh through a boundary face
+    //  the walk leaves the mesh through a boundary face,
+    //  leftThroughProcessorFace when it reaches a processor face
     label walk(const point& p, label celli) const;
 
     //- Cell of p: walk from last step's cell (or the host cell), or the
