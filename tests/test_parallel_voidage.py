@@ -102,3 +102,21 @@ def test_an_irregular_three_rank_split_gives_the_serial_voidage(prepared_bed, tm
     b = internal_field(cases["np3"] / "0.0001" / "voidfraction")
     assert len(a) == len(b) == 768 and min(a) < 0.7
     assert max(abs(x - y) for x, y in zip(a, b)) < 1e-10
+
+
+def test_three_ranks_in_a_row_give_the_serial_voidage(prepared_bed, tmp_path):
+    """simple (1 1 3): the middle rank has two processor patches, the others one. The start-up
+    check of the voidfraction boundaries reduced over every patch, processor ones included, so
+    the ranks' reductions paired up wrongly and the run hung (settlingSphere --np 3)."""
+    serial = one_step_case(prepared_bed, tmp_path / "serial", "diffusion")
+    run([str(SOLVER)], cwd=serial, timeout=600)
+    stacked = one_step_case(prepared_bed, tmp_path / "np3", "diffusion")
+    edit(stacked / "system" / "decomposeParDict", r"^numberOfSubdomains\s+\d+;", "numberOfSubdomains 3;")
+    edit(stacked / "system" / "decomposeParDict", r"\bn\s+\(2 1 1\);", "n (1 1 3);")
+    run(["decomposePar", "-force"], cwd=stacked)
+    run(["mpirun", "--oversubscribe", "-np", "3", str(SOLVER), "-parallel"], cwd=stacked, timeout=300)
+    run(["reconstructPar", "-latestTime"], cwd=stacked)
+    a = internal_field(serial / "0.0001" / "voidfraction")
+    b = internal_field(stacked / "0.0001" / "voidfraction")
+    assert len(a) == len(b) == 768 and min(a) < 0.7
+    assert max(abs(x - y) for x, y in zip(a, b)) < 1e-10

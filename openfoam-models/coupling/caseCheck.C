@@ -186,8 +186,12 @@ void Foam::checkVoidfractionBoundaries(const volScalarField& alpha, const volVec
     {
         const fvPatchScalarField& pf = alpha.boundaryField()[patchi];
         const word& name = pf.patch().name();
-        // Reduced on every rank, also where this rank holds none of the patch's faces (gMin of
-        // an empty field is +GREAT there): a reduction skipped on one rank would hang the others.
+        // Processor patches differ from rank to rank in number (a middle rank of a 1 x 1 x 3
+        // split has two): their reductions would pair up wrongly and hang the run. They hold
+        // the neighbour's cell values, not boundary conditions. Every other patch is on every
+        // rank, so all ranks reduce the same patches, also where this rank holds none of a
+        // patch's faces (gMin of an empty field is +GREAT there).
+        if (pf.patch().coupled()) continue;
         const scalar lowest = gMin(pf), highest = gMax(pf);
         if (lowest <= 0 || highest > 1 + SMALL)
         {
