@@ -180,12 +180,32 @@ void Foam::couplingDiagnostics::update
     bool log
 )
 {
+    // The contact force of sigmaCol, m dv/dt - m g - F_fluid,old, takes the fluid force of the
+    // last step, which only the particle's host rank computed: a particle that crossed to this
+    // rank lost it, and sigmaCol on 3 ranks was 25 % off serial where particles crossed. So every
+    // rank keeps every particle's: each rank adds those of the particles it hosts (the buffer
+    // may hold other values for the rest, e.g. the forces of a restart on every rank), so the
+    // sum over the ranks is each host's force exactly.
+    rust::Slice<const double> force = fluidForce;
+    if (Pstream::parRun())
+    {
+        allFluidForce_.setSize(label(fluidForce.size()));
+        for (label i = 0; i < slots.n; ++i)
+        {
+            for (label k = 0; k < 3; ++k)
+            {
+                allFluidForce_[3*i + k] = slots.cells[i] >= 0 ? fluidForce[3*i + k] : 0;
+            }
+        }
+        combine(allFluidForce_, plusEqOp<scalar>());
+        force = rust::Slice<const double>(allFluidForce_.cdata(), size_t(allFluidForce_.size()));
+    }
     checkedStep("diagnostics", [&]
     {
         diagnostics_->accumulate_classes
         (
             slots.positionSlice(), slots.velocitySlice(), slots.radiusSlice(), slots.cellSlice(),
-            fluidForce, demContactForce, mesh_.time().deltaTValue(), flatMutable(classSums_)
+            force, demContactForce, mesh_.time().deltaTValue(), flatMutable(classSums_)
         );
     });
 

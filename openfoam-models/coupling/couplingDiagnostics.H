@@ -64,6 +64,9 @@ class couplingDiagnostics
     scalarList profileTimes_;
     label nextProfile_ = 0;
     scalarField classSums_;
+    //- Every particle's fluid force of this step, summed over the ranks
+    //  (parallel only)
+    scalarList allFluidForce_;
     scalarField profileSums_;
     autoPtr<OFstream> csv_;
     const word startTimeName_;

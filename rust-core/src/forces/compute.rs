@@ -333,6 +333,38 @@ mod tests {
         assert!(rel_close(out3.total[0][2], 0.5 * 1000.0 * vp * 2.0, 1e-14));
     }
 
+    /// Particle 1 is on another rank at the first call and moves to this one: its velocity was
+    /// known here all along (every rank holds every particle's), so its dv/dt is that of serial.
+    /// An empty slot (radius 0) filled at the second call starts from dv/dt = 0.
+    #[test]
+    fn a_particle_that_moves_to_this_rank_keeps_its_dv_dt() {
+        let mut c = case();
+        c.radii.push(0.0);
+        for v in [&mut c.pos, &mut c.vel, &mut c.u, &mut c.grad_p] {
+            v.push([0.0; 3]);
+        }
+        c.cells.push(-1);
+        c.alpha.push(1.0);
+        c.dudt.push([0.0, 0.0, 2.0]);
+        let mut out = Out::new(3);
+        let mut models = [ForceModel::VirtualMass(VirtualMass::default())];
+        let dt = 1e-3;
+        let vp = 4.0 / 3.0 * PI * 1e-9;
+        run(&mut models, &c, &mut out, dt).unwrap();
+        c.cells[1] = 0;
+        c.vel[1][2] += 1e-3; // dv/dt = 1 m/s2
+        c.cells[2] = 0;
+        c.radii[2] = 1e-3;
+        c.vel[2][2] = 0.5; // from an empty slot: no dv/dt
+        run(&mut models, &c, &mut out, dt).unwrap();
+        assert!(rel_close(
+            out.total[1][2],
+            0.5 * 1000.0 * vp * (2.0 - 1.0),
+            1e-9
+        ));
+        assert!(rel_close(out.total[2][2], 0.5 * 1000.0 * vp * 2.0, 1e-14));
+    }
+
     #[test]
     fn rejects_bad_inputs_without_touching_state() {
         let mut c = case();

@@ -19,7 +19,11 @@ use crate::particles::ParticleView;
 /// State: the previous velocity of every particle, keyed by particle index (the caller orders the
 /// particles by LIGGGHTS tag, so indices are stable). The buffer is sized once and reallocated
 /// only when the particle count changes, in which case every dv/dt restarts at 0. dv/dt is also 0
-/// on the first call and for a particle that was not on this rank at the previous call. Each
+/// on the first call and for a slot that was empty (radius 0) at the previous call. Every rank
+/// holds every particle's velocity (the coupling gathers them), so a particle that has just moved
+/// to this rank keeps its dv/dt: keyed by this rank's host cells, the first step after each
+/// crossing of a processor face lost the -C_vm rho_f V_p dv/dt term, and `-np N` differed from
+/// serial by that term for the particles that changed rank. Each
 /// [`compute_forces`](super::compute_forces) call counts as one coupling step of length dt.
 ///
 /// The reaction -F goes to the fluid explicitly
@@ -118,7 +122,7 @@ impl VirtualMass {
     pub(crate) fn commit(&mut self, particles: &ParticleView) {
         for i in 0..particles.len() {
             self.previous[i] = particles.velocities[i];
-            self.has_previous[i] = particles.cells[i] >= 0;
+            self.has_previous[i] = particles.radii[i] > 0.0;
         }
     }
 }
