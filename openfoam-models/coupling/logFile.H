@@ -18,6 +18,18 @@ Description
 namespace Foam
 {
 
+//- stem + ext, or, when a file of that name exists (an earlier run's), the first free one of
+//  stem_1 + ext, stem_2 + ext, ...
+inline fileName firstFreeName(const fileName& stem, const word& ext)
+{
+    fileName file(stem + ext);
+    for (label n = 1; isFile(file); ++n)
+    {
+        file = stem + "_" + Foam::name(n) + ext;
+    }
+    return file;
+}
+
 inline autoPtr<OFstream> newLogFile
 (
     const Time& runTime,
@@ -30,12 +42,7 @@ inline autoPtr<OFstream> newLogFile
         runTime.globalPath()/"postProcessing"/"cfdDemCoupling"/startTimeName
     );
     mkDir(dir);
-    fileName file(dir/(stem + ".csv"));
-    for (label n = 1; isFile(file); ++n)
-    {
-        file = dir/(stem + "_" + Foam::name(n) + ".csv");
-    }
-    autoPtr<OFstream> os(new OFstream(file));
+    autoPtr<OFstream> os(new OFstream(firstFreeName(dir/stem, ".csv")));
     os().precision(12);
     return os;
 }

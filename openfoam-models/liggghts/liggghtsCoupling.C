@@ -5,6 +5,7 @@
 #include <liggghts/library_cfd_coupling.h>
 
 #include "liggghtsCoupling.H"
+#include "logFile.H"
 #include "error.H"
 #include "IOstreams.H"
 #include "OSspecific.H"
@@ -215,11 +216,7 @@ Foam::liggghtsCoupling::liggghtsCoupling
     // a refused one) left one, to log.liggghts_1, _2, ...: LIGGGHTS truncates the file it is
     // given, so the earlier DEM log would be lost. Rank 0 writes it; every rank looks before any
     // rank opens LIGGGHTS (the barrier), so all choose the same name.
-    std::string logName("log.liggghts");
-    for (label n = 1; Foam::isFile(logName); ++n)
-    {
-        logName = "log.liggghts_" + std::to_string(n);
-    }
+    const std::string logName(firstFreeName("log.liggghts", ""));
     MPI_Barrier(impl_->comm);
     if (logName != "log.liggghts")
     {
